@@ -1,0 +1,14 @@
+# The command line program. Each subcommand is one cmd_<name>.cc.
+add_executable(aerograsp
+  main.cc
+  cli_options.cc
+  terminal_progress.cc
+  cmd_calib.cc
+  cmd_synth.cc
+  cmd_info.cc
+  cmd_export.cc
+)
+target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_synth CLI11::CLI11)
+target_include_directories(aerograsp PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_options(aerograsp PRIVATE ${AEROGRASP_WARNINGS})
+install(TARGETS aerograsp RUNTIME DESTINATION bin)

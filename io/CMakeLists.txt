@@ -1,0 +1,20 @@
+aerograsp_add_library(NAME aerograsp_io
+  SRCS
+    calibration.cc
+    capture.cc
+    model.cc
+    model_io.cc
+    options.cc
+    progress.cc
+    rectify.cc
+  PUBLIC_LINK
+    ${OpenCV_LIBS}
+    Eigen3::Eigen
+    nlohmann_json::nlohmann_json
+    Threads::Threads
+)
+
+aerograsp_add_test(NAME io_options_test SRCS options_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_calibration_test SRCS calibration_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_capture_test SRCS capture_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_model_io_test SRCS model_io_test.cc LINK aerograsp_io)

@@ -1,0 +1,92 @@
+// The aerograsp model: what the drone loads to find an object and grasp it.
+//
+// Frames: `object` is the object frame (origin at the centre of the object's base on its support
+// plane, z up the plane normal, x along the main horizontal axis). `cam` is a modeling camera, the
+// rectified left camera of the capture. All lengths are metres.
+//
+// The file format (CBOR, versioned) is in io/model_io.h and docs/model-format.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+namespace aerograsp {
+
+// A grasp for a parallel gripper, as robotics grasp messages describe one.
+// The gripper frame has z = approach axis (the direction the gripper moves to reach the object),
+// x = closing axis (the direction the fingers close along), y = z x x.
+struct Grasp {
+  std::string name;
+  Eigen::Vector3d position_in_object = Eigen::Vector3d::Zero();  // Centre between the fingertips.
+  Eigen::Vector3d approach_in_object = Eigen::Vector3d(0, 0, -1);
+  Eigen::Vector3d closing_in_object = Eigen::Vector3d(1, 0, 0);
+  double opening_width_m = 0.08;     // Gripper opening before closing.
+  double approach_distance_m = 0.1;  // Pre-grasp stand-off along -approach.
+  double quality = -1.0;             // In [0, 1]; negative = not scored.
+
+  // 4x4 pose of the gripper frame in the object frame (columns x, y, z, position).
+  Eigen::Matrix4d ObjectFromGrasp() const;
+};
+
+// The feature type used to build the model; the detector must compute the same one.
+struct FeatureConfig {
+  std::string detector = "orb";    // Factory name, see modeling/features/features.h.
+  std::string descriptor = "orb";
+  nlohmann::json parameters = nlohmann::json::object();  // Detector/descriptor parameters.
+};
+
+// The rectified modeling camera.
+struct PinholeCamera {
+  int width = 0, height = 0;
+  double f = 0, cx = 0, cy = 0;
+  double baseline_m = 0;
+};
+
+struct ModelingView {
+  std::string name;                                        // Frame name in the capture.
+  Eigen::Matrix4d cam_from_object = Eigen::Matrix4d::Identity();
+  int num_observations = 0;
+  double mean_reprojection_error_px = 0;
+};
+
+struct Model {
+  static constexpr uint32_t kFormatVersion = 1;
+
+  std::string name;  // Object name (defaults to the capture folder's name).
+  FeatureConfig features;
+
+  // Per point.
+  std::vector<Eigen::Vector3f> points_in_object;
+  std::vector<std::array<uint8_t, 3>> colors;  // RGB.
+  std::vector<uint32_t> observation_counts;
+
+  // Descriptors, one per row (CV_8U for binary descriptors, CV_32F otherwise); a point may have
+  // several (views that differ a lot). descriptor_point[row] is the point the row belongs to.
+  cv::Mat descriptors;
+  std::vector<uint32_t> descriptor_point;
+
+  PinholeCamera camera;
+  Eigen::Vector3d bbox_min_in_object = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bbox_max_in_object = Eigen::Vector3d::Zero();
+
+  std::vector<Grasp> grasps;
+  std::vector<ModelingView> views;
+
+  nlohmann::json statistics = nlohmann::json::object();    // Build summary numbers.
+  nlohmann::json build_options = nlohmann::json::object();  // Options used (registry JSON).
+  std::string tool_version;
+  std::string capture_path;
+  std::string created_utc;  // ISO 8601.
+
+  size_t num_points() const { return points_in_object.size(); }
+  // Throws Error when sizes/counts are inconsistent (what a reader must never accept).
+  void Validate() const;
+};
+
+}  // namespace aerograsp

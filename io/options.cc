@@ -1,0 +1,240 @@
+#include "io/options.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include "io/error.h"
+
+namespace aerograsp {
+namespace {
+
+std::string FormatDouble(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
+void CheckRange(const OptionRegistry::Entry& e, double v) {
+  if (!(v >= e.min && v <= e.max)) {
+    std::ostringstream s;
+    s << "option " << e.name << ": value " << FormatDouble(v) << " is outside [" << FormatDouble(e.min)
+      << ", " << FormatDouble(e.max) << "]";
+    throw Error(s.str());
+  }
+}
+
+}  // namespace
+
+std::string OptionRegistry::Entry::group() const {
+  const auto dot = name.find('.');
+  return dot == std::string::npos ? std::string() : name.substr(0, dot);
+}
+
+std::string OptionRegistry::Entry::field() const {
+  const auto dot = name.find('.');
+  return dot == std::string::npos ? name : name.substr(dot + 1);
+}
+
+OptionRegistry::Entry& OptionRegistry::AddEntry(Entry entry) {
+  for (const Entry& e : entries_) {
+    if (e.name == entry.name) throw Error("option registered twice: " + entry.name);
+  }
+  entry.default_text = ValueText(entry);
+  entries_.push_back(std::move(entry));
+  return entries_.back();
+}
+
+OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, bool* target,
+                                           const std::string& help) {
+  return AddEntry(Entry{name, help, Kind::kBool, target});
+}
+OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, int* target,
+                                           const std::string& help) {
+  return AddEntry(Entry{name, help, Kind::kInt, target});
+}
+OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, double* target,
+                                           const std::string& help) {
+  return AddEntry(Entry{name, help, Kind::kDouble, target});
+}
+OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, std::string* target,
+                                           const std::string& help) {
+  return AddEntry(Entry{name, help, Kind::kString, target});
+}
+OptionRegistry::Entry& OptionRegistry::AddChoice(const std::string& name, std::string* target,
+                                                 const std::vector<std::string>& choices,
+                                                 const std::string& help) {
+  Entry e{name, help, Kind::kChoice, target};
+  e.choices = choices;
+  return AddEntry(std::move(e));
+}
+
+const OptionRegistry::Entry* OptionRegistry::Find(const std::string& name) const {
+  for (const Entry& e : entries_) {
+    if (e.name == name) return &e;
+  }
+  return nullptr;
+}
+
+std::string OptionRegistry::ValueText(const Entry& e) {
+  switch (e.kind) {
+    case Kind::kBool: return *static_cast<bool*>(e.target) ? "true" : "false";
+    case Kind::kInt: return std::to_string(*static_cast<int*>(e.target));
+    case Kind::kDouble: return FormatDouble(*static_cast<double*>(e.target));
+    case Kind::kString:
+    case Kind::kChoice: return *static_cast<std::string*>(e.target);
+  }
+  return {};
+}
+
+void OptionRegistry::SetFromText(const Entry& e, const std::string& text) {
+  const std::string bad = "option " + e.name + ": cannot read '" + text + "' as ";
+  switch (e.kind) {
+    case Kind::kBool: {
+      if (text == "true" || text == "1" || text == "on" || text == "yes") {
+        *static_cast<bool*>(e.target) = true;
+      } else if (text == "false" || text == "0" || text == "off" || text == "no") {
+        *static_cast<bool*>(e.target) = false;
+      } else {
+        throw Error(bad + "true/false");
+      }
+      return;
+    }
+    case Kind::kInt: {
+      size_t used = 0;
+      long v = 0;
+      try {
+        v = std::stol(text, &used);
+      } catch (...) {
+        used = 0;
+      }
+      if (used != text.size() || text.empty()) throw Error(bad + "an integer");
+      CheckRange(e, static_cast<double>(v));
+      *static_cast<int*>(e.target) = static_cast<int>(v);
+      return;
+    }
+    case Kind::kDouble: {
+      size_t used = 0;
+      double v = 0;
+      try {
+        v = std::stod(text, &used);
+      } catch (...) {
+        used = 0;
+      }
+      if (used != text.size() || text.empty() || !std::isfinite(v)) throw Error(bad + "a number");
+      CheckRange(e, v);
+      *static_cast<double*>(e.target) = v;
+      return;
+    }
+    case Kind::kChoice: {
+      bool ok = false;
+      for (const auto& c : e.choices) ok = ok || c == text;
+      if (!ok) {
+        std::string all;
+        for (const auto& c : e.choices) all += (all.empty() ? "" : ", ") + c;
+        throw Error("option " + e.name + ": '" + text + "' is not one of " + all);
+      }
+      *static_cast<std::string*>(e.target) = text;
+      return;
+    }
+    case Kind::kString: *static_cast<std::string*>(e.target) = text; return;
+  }
+}
+
+nlohmann::json OptionRegistry::ToJson() const {
+  nlohmann::json out = nlohmann::json::object();
+  for (const Entry& e : entries_) {
+    nlohmann::json& slot = e.group().empty() ? out[e.field()] : out[e.group()][e.field()];
+    switch (e.kind) {
+      case Kind::kBool: slot = *static_cast<bool*>(e.target); break;
+      case Kind::kInt: slot = *static_cast<int*>(e.target); break;
+      case Kind::kDouble: slot = *static_cast<double*>(e.target); break;
+      case Kind::kString:
+      case Kind::kChoice: slot = *static_cast<std::string*>(e.target); break;
+    }
+  }
+  return out;
+}
+
+void OptionRegistry::FromJson(const nlohmann::json& config, const std::string& source) const {
+  if (!config.is_object()) throw Error(source + ": a config must be a JSON object");
+  for (auto it = config.begin(); it != config.end(); ++it) {
+    std::vector<std::pair<std::string, const nlohmann::json*>> items;
+    if (it.value().is_object()) {
+      for (auto jt = it.value().begin(); jt != it.value().end(); ++jt) {
+        items.emplace_back(it.key() + "." + jt.key(), &jt.value());
+      }
+    } else {
+      items.emplace_back(it.key(), &it.value());
+    }
+    for (const auto& [name, value] : items) {
+      const Entry* e = Find(name);
+      if (!e) throw Error(source + ": unknown option '" + name + "'");
+      const nlohmann::json& v = *value;
+      try {
+        switch (e->kind) {
+          case Kind::kBool:
+            if (!v.is_boolean()) throw Error("expected true or false");
+            *static_cast<bool*>(e->target) = v.get<bool>();
+            break;
+          case Kind::kInt:
+            if (!v.is_number_integer()) throw Error("expected an integer");
+            SetFromText(*e, std::to_string(v.get<long>()));
+            break;
+          case Kind::kDouble:
+            if (!v.is_number()) throw Error("expected a number");
+            SetFromText(*e, FormatDouble(v.get<double>()));
+            break;
+          case Kind::kString:
+          case Kind::kChoice:
+            if (!v.is_string()) throw Error("expected a string");
+            SetFromText(*e, v.get<std::string>());
+            break;
+        }
+      } catch (const Error& err) {
+        throw Error(source + ": option '" + name + "': " + err.what());
+      }
+    }
+  }
+}
+
+void OptionRegistry::LoadFile(const std::string& path) const {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open config file");
+  nlohmann::json config;
+  try {
+    in >> config;
+  } catch (const std::exception& e) {
+    throw Error(path + ": not valid JSON: " + e.what());
+  }
+  FromJson(config, path);
+}
+
+void OptionRegistry::SaveFile(const std::string& path) const {
+  WriteFileAtomic(path, ToJson().dump(2) + "\n");
+}
+
+void WriteFileAtomic(const std::string& path, const std::string& contents) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error(path + ": cannot write (cannot create " + tmp + ")");
+    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::remove(tmp.c_str());
+      throw Error(path + ": write failed (disk full?)");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error(path + ": cannot rename temporary file into place");
+  }
+}
+
+}  // namespace aerograsp

@@ -1,0 +1,7 @@
+# modeling/ holds no Qt and no VTK. Sub-libraries, in link order:
+#   features/  exchangeable detectors and descriptors (OpenCV's and our own BRIEF/SURF/DAISY)
+#   runtime/   stereo-filtered features, the online detector, arm kinematics (goes on the drone)
+#   synth/     the ray-caster that renders test captures with ground truth
+#   (this dir) the offline modeling pipeline: tracks, bundle adjustment, scale, segmentation
+add_subdirectory(features)
+add_subdirectory(synth)

@@ -1,0 +1,1 @@
+# End-to-end tests of the `aerograsp` program (scripts that run the real binary).

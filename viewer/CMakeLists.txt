@@ -1,0 +1,1 @@
+# VTK scene code (added by the studio work).
