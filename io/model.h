@@ -16,6 +16,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "io/calibration.h"
+
 namespace aerograsp {
 
 // A grasp for a parallel gripper, as robotics grasp messages describe one.
@@ -49,10 +51,22 @@ struct PinholeCamera {
 };
 
 struct ModelingView {
-  std::string name;                                        // Frame name in the capture.
+  std::string name;         // Frame name in the capture ("000012.png").
+  std::string left_image;   // Image paths relative to the capture ("left/000012.png").
+  std::string right_image;
+  // Pose of the rectified left camera of this frame.
   Eigen::Matrix4d cam_from_object = Eigen::Matrix4d::Identity();
   int num_observations = 0;
   double mean_reprojection_error_px = 0;
+};
+
+// One 2D observation of a model point in a modeling view, in rectified pixel coordinates (OpenCV
+// convention: the centre of the top-left pixel is (0, 0)).
+struct Observation {
+  uint32_t point = 0;
+  uint32_t view = 0;
+  uint8_t camera = 0;  // 0 = left, 1 = right.
+  float x = 0, y = 0;
 };
 
 struct Model {
@@ -71,12 +85,18 @@ struct Model {
   cv::Mat descriptors;
   std::vector<uint32_t> descriptor_point;
 
-  PinholeCamera camera;
+  PinholeCamera camera;  // The rectified modeling camera (both images share it).
+  // The modeling capture's calibration and its rectification, so that views and observations can
+  // be mapped back to the original images (COLMAP export).
+  StereoCalibration calibration;
+  Eigen::Matrix3d left_rect_from_left_R = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d right_rect_from_right_R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d bbox_min_in_object = Eigen::Vector3d::Zero();
   Eigen::Vector3d bbox_max_in_object = Eigen::Vector3d::Zero();
 
   std::vector<Grasp> grasps;
   std::vector<ModelingView> views;
+  std::vector<Observation> observations;  // Optional (quality checks, COLMAP export).
 
   nlohmann::json statistics = nlohmann::json::object();    // Build summary numbers.
   nlohmann::json build_options = nlohmann::json::object();  // Options used (registry JSON).
