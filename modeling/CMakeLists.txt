@@ -4,4 +4,5 @@
 #   synth/     the ray-caster that renders test captures with ground truth
 #   (this dir) the offline modeling pipeline: tracks, bundle adjustment, scale, segmentation
 add_subdirectory(features)
+add_subdirectory(runtime)
 add_subdirectory(synth)

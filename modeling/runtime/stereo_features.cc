@@ -1,0 +1,156 @@
+#include "modeling/runtime/stereo_features.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "io/error.h"
+#include "io/options.h"
+#include "io/progress.h"
+
+namespace aerograsp {
+
+bool StereoMatchOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_row_diff_px <= 0) return fail("stereo.max_row_diff_px must be positive");
+  if (min_depth_m <= 0 || max_depth_m <= min_depth_m) {
+    return fail("stereo.min_depth_m must be positive and below stereo.max_depth_m");
+  }
+  if (ratio <= 0 || ratio > 1) return fail("stereo.ratio must be in (0, 1]");
+  return true;
+}
+
+void StereoMatchOptions::Register(OptionRegistry* r) {
+  r->Add("stereo.max_row_diff_px", &max_row_diff_px, "Largest row difference of a stereo pair, px")
+      .Range(0.1, 20);
+  r->Add("stereo.min_depth_m", &min_depth_m, "Nearest depth of a stereo pair, m").Min(0.01);
+  r->Add("stereo.max_depth_m", &max_depth_m, "Farthest depth of a stereo pair, m").Min(0.02);
+  r->Add("stereo.ratio", &ratio, "Lowe ratio test for left/right matching").Range(0.1, 1.0);
+  r->Add("stereo.max_hamming", &max_hamming, "Largest Hamming distance of binary descriptors")
+      .Range(1, 512);
+  r->Add("stereo.max_l2", &max_l2, "Largest L2 distance of unit-normalised float descriptors")
+      .Range(0.01, 2.0);
+  r->Add("stereo.mutual", &mutual, "Keep only mutual best left/right matches");
+}
+
+double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type) {
+  if (norm_type == cv::NORM_HAMMING) return cv::norm(a, b, cv::NORM_HAMMING);
+  const double na = cv::norm(a), nb = cv::norm(b);
+  if (na <= 0 || nb <= 0) return 2.0;
+  return cv::norm(a / na, b / nb, cv::NORM_L2);
+}
+
+StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::Mat& left_desc,
+                           const std::vector<cv::KeyPoint>& right_kp, const cv::Mat& right_desc,
+                           const RectifiedStereo& rect, const StereoMatchOptions& o,
+                           int norm_type) {
+  StereoFeatures out;
+  out.num_left = static_cast<int>(left_kp.size());
+  out.num_right = static_cast<int>(right_kp.size());
+  if (left_kp.empty() || right_kp.empty()) return out;
+
+  const double fb = rect.f * rect.baseline_m;
+  const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
+  const double max_dist = norm_type == cv::NORM_HAMMING ? o.max_hamming : o.max_l2;
+
+  // Normalised float descriptors so L2 thresholds do not depend on the descriptor's scale.
+  cv::Mat ld = left_desc, rd = right_desc;
+  if (norm_type != cv::NORM_HAMMING) {
+    ld = left_desc.clone();
+    rd = right_desc.clone();
+    for (int i = 0; i < ld.rows; ++i) cv::normalize(ld.row(i), ld.row(i));
+    for (int i = 0; i < rd.rows; ++i) cv::normalize(rd.row(i), rd.row(i));
+  }
+  auto dist = [&](int l, int r) {
+    return norm_type == cv::NORM_HAMMING ? cv::norm(ld.row(l), rd.row(r), cv::NORM_HAMMING)
+                                         : cv::norm(ld.row(l), rd.row(r), cv::NORM_L2);
+  };
+
+  // Right keypoints sorted by row for band queries.
+  std::vector<int> by_y(right_kp.size());
+  for (size_t i = 0; i < by_y.size(); ++i) by_y[i] = static_cast<int>(i);
+  std::sort(by_y.begin(), by_y.end(),
+            [&](int a, int b) { return right_kp[a].pt.y < right_kp[b].pt.y; });
+  std::vector<float> ys(by_y.size());
+  for (size_t i = 0; i < by_y.size(); ++i) ys[i] = right_kp[by_y[i]].pt.y;
+
+  const int nl = static_cast<int>(left_kp.size()), nr = static_cast<int>(right_kp.size());
+  std::vector<int> best_r(nl, -1);
+  std::vector<double> best_r_dist(nl, 0);
+  std::vector<int> best_l_for_r(nr, -1);
+  std::vector<double> best_l_dist(nr, std::numeric_limits<double>::max());
+  for (int l = 0; l < nl; ++l) {
+    const cv::Point2f& p = left_kp[l].pt;
+    auto lo = std::lower_bound(ys.begin(), ys.end(), p.y - o.max_row_diff_px);
+    auto hi = std::upper_bound(ys.begin(), ys.end(), p.y + o.max_row_diff_px);
+    double d1 = std::numeric_limits<double>::max(), d2 = d1;
+    int r1 = -1;
+    for (auto it = lo; it != hi; ++it) {
+      const int r = by_y[static_cast<size_t>(it - ys.begin())];
+      const double disparity = p.x - right_kp[r].pt.x;
+      if (disparity < d_min || disparity > d_max) continue;
+      const double d = dist(l, r);
+      if (d < best_l_dist[r]) {
+        best_l_dist[r] = d;
+        best_l_for_r[r] = l;
+      }
+      if (d < d1) {
+        d2 = d1;
+        d1 = d;
+        r1 = r;
+      } else if (d < d2) {
+        d2 = d;
+      }
+    }
+    if (r1 < 0 || d1 > max_dist) continue;
+    if (d2 < std::numeric_limits<double>::max() && d1 > o.ratio * d2) continue;
+    best_r[l] = r1;
+    best_r_dist[l] = d1;
+  }
+
+  const double sum_fb = fb;
+  for (int l = 0; l < nl; ++l) {
+    const int r = best_r[l];
+    if (r < 0) continue;
+    if (o.mutual && best_l_for_r[r] != l) continue;
+    const cv::Point2f pl = left_kp[l].pt, pr = right_kp[r].pt;
+    const double disparity = pl.x - pr.x;
+    const double z = sum_fb / disparity;
+    const double y = 0.5 * (pl.y + pr.y);
+    out.left_px.push_back(pl);
+    out.right_px.push_back(pr);
+    out.size.push_back(left_kp[l].size);
+    out.point_in_cam.emplace_back((pl.x - rect.cx) * z / rect.f, (y - rect.cy) * z / rect.f, z);
+    out.descriptors.push_back(left_desc.row(l));
+    out.right_descriptors.push_back(right_desc.row(r));
+  }
+  return out;
+}
+
+StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
+                                     const RectifiedStereo& rect, const FeatureExtractor& extractor,
+                                     const StereoMatchOptions& o, const cv::Rect& roi,
+                                     StereoTimings* timings) {
+  Stopwatch clock;
+  std::vector<cv::KeyPoint> lk, rk;
+  cv::Mat ldesc, rdesc;
+  cv::Rect right_roi;
+  if (roi.area() > 0) {
+    const int d_max = static_cast<int>(std::ceil(rect.f * rect.baseline_m / o.min_depth_m));
+    right_roi = cv::Rect(roi.x - d_max, roi.y - 2, roi.width + d_max, roi.height + 4) &
+                cv::Rect(0, 0, right.cols, right.rows);
+  }
+  extractor.Extract(left, roi, &lk, &ldesc);
+  extractor.Extract(right, right_roi, &rk, &rdesc);
+  if (timings) timings->features_ms = clock.ElapsedMs();
+  clock.Restart();
+  StereoFeatures out = MatchStereo(lk, ldesc, rk, rdesc, rect, o, extractor.norm_type());
+  out.left_keypoints = std::move(lk);
+  if (timings) timings->matching_ms = clock.ElapsedMs();
+  return out;
+}
+
+}  // namespace aerograsp

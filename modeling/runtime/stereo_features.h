@@ -1,0 +1,79 @@
+// Stereo-filtered features: the "stable" features of one rectified stereo frame (paper §3.1).
+//
+// Features are detected and described in both rectified images; a left/right pair is kept only
+// when it fits the stereo geometry: the same row within `max_row_diff_px`, a disparity inside the
+// range given by the near/far depth limits, Lowe's ratio test among the candidates of that band,
+// and mutual best match. Kept pairs are triangulated in the rectified left camera frame
+// (`point_in_cam`). The same filter serves the modeling stage and the online detector.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "io/rectify.h"
+#include "modeling/features/features.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+
+struct StereoMatchOptions {
+  // Largest |y_left - y_right| after rectification, px.
+  double max_row_diff_px = 2.0;
+  // Depth range that stereo pairs may have, metres (sets the disparity range).
+  double min_depth_m = 0.15;
+  double max_depth_m = 3.0;
+  // Lowe ratio: best distance must be below ratio * second best within the band.
+  double ratio = 0.8;
+  // Largest descriptor distance accepted: Hamming bits for binary descriptors, as a fraction of
+  // the descriptor norm (L2 on unit-normalised vectors) otherwise.
+  double max_hamming = 80;
+  double max_l2 = 0.7;
+  // Keep only mutual best matches.
+  bool mutual = true;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
+// The stable features of one frame. All vectors have one entry per kept stereo pair.
+struct StereoFeatures {
+  std::vector<cv::Point2f> left_px;   // Rectified left pixel.
+  std::vector<cv::Point2f> right_px;  // Rectified right pixel.
+  std::vector<float> size;            // Keypoint size (left).
+  std::vector<Eigen::Vector3d> point_in_cam;  // Triangulated, rectified left camera frame.
+  cv::Mat descriptors;                // Left descriptors, one row per pair.
+  cv::Mat right_descriptors;          // Right descriptors, one row per pair.
+  int num_left = 0;                   // Keypoints detected in each image before the filter.
+  int num_right = 0;
+  std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints (for drawing candidates).
+
+  size_t size_pairs() const { return left_px.size(); }
+};
+
+struct StereoTimings {
+  double features_ms = 0;  // Detection + description, both images.
+  double matching_ms = 0;  // Stereo matching and filtering.
+};
+
+// Matches already extracted left/right features under the stereo constraints.
+StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::Mat& left_desc,
+                           const std::vector<cv::KeyPoint>& right_kp, const cv::Mat& right_desc,
+                           const RectifiedStereo& rectified, const StereoMatchOptions& options,
+                           int norm_type);
+
+// Extracts features in both rectified grey images (inside `roi` of the left image; the right
+// search region is widened left by the largest disparity) and matches them.
+StereoFeatures ComputeStereoFeatures(const cv::Mat& left_rect_gray, const cv::Mat& right_rect_gray,
+                                     const RectifiedStereo& rectified,
+                                     const FeatureExtractor& extractor,
+                                     const StereoMatchOptions& options, const cv::Rect& roi = {},
+                                     StereoTimings* timings = nullptr);
+
+// Descriptor distance in the units of StereoMatchOptions (bits, or L2).
+double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type);
+
+}  // namespace aerograsp
