@@ -50,5 +50,7 @@ void RegisterCalibCommand(CLI::App& app, RunFunction* run);
 void RegisterSynthCommand(CLI::App& app, RunFunction* run);
 void RegisterInfoCommand(CLI::App& app, RunFunction* run);
 void RegisterExportCommand(CLI::App& app, RunFunction* run);
+void RegisterDetectCommand(CLI::App& app, RunFunction* run);
+void RegisterBenchCommand(CLI::App& app, RunFunction* run);
 
 }  // namespace aerograsp

@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
       RegisterSynthCommand,
       RegisterInfoCommand,
       RegisterExportCommand,
+      RegisterDetectCommand,
+      RegisterBenchCommand,
   };
   for (RegisterFunction reg : commands) reg(app, &run);
 
