@@ -2,5 +2,8 @@
 aerograsp_add_library(NAME aerograsp_runtime
   SRCS
     stereo_features.cc
+    arm.cc
   PUBLIC_LINK aerograsp_features
 )
+
+aerograsp_add_test(NAME runtime_arm_test SRCS arm_test.cc LINK aerograsp_runtime)
