@@ -1,6 +1,7 @@
 aerograsp_add_library(NAME aerograsp_io
   SRCS
     calibration.cc
+    calibration_readers.cc
     capture.cc
     model.cc
     model_io.cc
@@ -18,3 +19,4 @@ aerograsp_add_test(NAME io_options_test SRCS options_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_calibration_test SRCS calibration_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_capture_test SRCS capture_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_model_io_test SRCS model_io_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_rectify_test SRCS rectify_test.cc LINK aerograsp_io)

@@ -1,1 +1,369 @@
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+
+#include "io/calibration.h"
+#include "io/capture.h"
+#include "io/error.h"
+
+namespace aerograsp {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path SharedData() {
+  const char* root = std::getenv("AEROGRASP_SOURCE_DIR");
+  return fs::path(root ? root : ".") / ".." / "shared" / "data";
+}
+
+#define REQUIRE_SHARED_DATA(sub)                                               \
+  if (!fs::exists(SharedData() / sub)) {                                       \
+    GTEST_SKIP() << "shared data not found: " << (SharedData() / sub).string() \
+                 << " (tests on real files need ../shared/data)";              \
+  }
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() / ("aerograsp_calib_test_" + std::to_string(::getpid()) +
+                                         "_" + std::to_string(counter_++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(path_ / name) << text;
+    return (path_ / name).string();
+  }
+
+ private:
+  static inline int counter_ = 0;
+  fs::path path_;
+};
+
+// Expects `f` to throw Error whose message contains every one of `parts`.
+template <typename F>
+void ExpectError(F f, std::initializer_list<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no Error thrown";
+  } catch (const Error& e) {
+    for (const std::string& p : parts) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos)
+          << "message '" << e.what() << "' lacks '" << p << "'";
+    }
+  }
+}
+
+StereoCalibration ExampleCalibration() {
+  StereoCalibration c;
+  c.left = {640, 480, 500.25, 501.5, 320.125, 239.75, {-0.1, 0.02, 0.001, -0.0005, 0.003}};
+  c.right = {640, 480, 498.0, 499.0, 318.5, 241.25, {-0.12, 0.03, -0.0002, 0.0004}};
+  cv::Rodrigues(cv::Vec3d(0.01, -0.02, 0.005), c.right_from_left_R);
+  c.right_from_left_t = {-0.12, 0.001, -0.002};
+  c.source = "example";
+  return c;
+}
+
+TEST(CalibrationYaml, ReadsExactlyWhatWriteWrites) {
+  TempDir dir;
+  const StereoCalibration c = ExampleCalibration();
+  const std::string path = (dir.path() / "calibration.yaml").string();
+  WriteCalibrationYaml(c, path);
+  const StereoCalibration r = ReadCalibrationYaml(path);
+  EXPECT_EQ(r.source, path);
+  for (const auto& [a, b] :
+       {std::make_pair(&c.left, &r.left), std::make_pair(&c.right, &r.right)}) {
+    EXPECT_EQ(a->width, b->width);
+    EXPECT_EQ(a->height, b->height);
+    EXPECT_DOUBLE_EQ(a->fx, b->fx);
+    EXPECT_DOUBLE_EQ(a->fy, b->fy);
+    EXPECT_DOUBLE_EQ(a->cx, b->cx);
+    EXPECT_DOUBLE_EQ(a->cy, b->cy);
+    ASSERT_EQ(a->distortion.size(), b->distortion.size());
+    for (size_t i = 0; i < a->distortion.size(); ++i)
+      EXPECT_DOUBLE_EQ(a->distortion[i], b->distortion[i]);
+  }
+  for (int i = 0; i < 9; ++i)
+    EXPECT_DOUBLE_EQ(c.right_from_left_R.val[i], r.right_from_left_R.val[i]);
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(c.right_from_left_t[i], r.right_from_left_t[i]);
+  EXPECT_NEAR(r.BaselineM(), std::sqrt(0.12 * 0.12 + 0.001 * 0.001 + 0.002 * 0.002), 1e-15);
+
+  // No distortion is written as four zeros and read back as such.
+  StereoCalibration pinhole = c;
+  pinhole.left.distortion.clear();
+  WriteCalibrationYaml(pinhole, path);
+  const StereoCalibration p = ReadCalibrationYaml(path);
+  EXPECT_EQ(p.left.distortion, std::vector<double>(4, 0.0));
+}
+
+TEST(CalibrationYaml, ScalesTByItsUnit) {
+  TempDir dir;
+  StereoCalibration c = ExampleCalibration();
+  const std::string path = (dir.path() / "calibration.yaml").string();
+  WriteCalibrationYaml(c, path);
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t at = text.find("T_unit: m");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 9, "T_unit: mm");
+  dir.Write("calibration.yaml", text);
+  EXPECT_NEAR(ReadCalibrationYaml(path).right_from_left_t[0], -0.00012, 1e-12);
+}
+
+TEST(CalibrationYaml, RejectsBadFilesWithTheFileAndField) {
+  TempDir dir;
+  const std::string good_path = (dir.path() / "good.yaml").string();
+  WriteCalibrationYaml(ExampleCalibration(), good_path);
+  std::ifstream in(good_path);
+  const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) t.replace(at, from.size(), to);
+    return dir.Write("bad.yaml", t);
+  };
+  ExpectError([&] { ReadCalibrationYaml((dir.path() / "absent.yaml").string()); },
+              {"absent.yaml", "cannot open"});
+  const std::string garbage = dir.Write("garbage.yaml", "%YAML:1.0\nM1: [1, 2\n  ]]: {\n");
+  ExpectError([&] { ReadCalibrationYaml(garbage); }, {"garbage.yaml", "malformed"});
+  ExpectError([&] { ReadCalibrationYaml(with("M2:", "M9:")); }, {"bad.yaml", "missing field 'M2'"});
+  ExpectError([&] { ReadCalibrationYaml(with("image_height", "image_h")); }, {"image_height"});
+  ExpectError(
+      [&] { ReadCalibrationYaml(with("5.0025000000000000e+02", "-5.0025000000000000e+02")); },
+      {"bad.yaml", "left camera", "focal length"});
+  // A zero baseline: T = 0.
+  {
+    StereoCalibration zero = ExampleCalibration();
+    zero.right_from_left_t = {0, 0, 0};
+    // WriteCalibrationYaml does not validate; the reader must.
+    const std::string zero_path = (dir.path() / "zero.yaml").string();
+    WriteCalibrationYaml(zero, zero_path);
+    ExpectError([&] { ReadCalibrationYaml(zero_path); }, {"zero.yaml", "baseline is zero"});
+  }
+  // D with 3 coefficients, T with 2 values.
+  StereoCalibration c = ExampleCalibration();
+  cv::FileStorage fs((dir.path() / "short.yaml").string(), cv::FileStorage::WRITE);
+  fs << "image_width" << 640 << "image_height" << 480 << "M1" << cv::Mat(c.left.K()) << "D1"
+     << cv::Mat(cv::Vec3d(0.1, 0.2, 0.3)) << "M2" << cv::Mat(c.right.K()) << "D2"
+     << c.right.DistortionMat() << "R" << cv::Mat(c.right_from_left_R) << "T"
+     << cv::Mat(cv::Vec2d(-0.1, 0));
+  fs.release();
+  ExpectError([&] { ReadCalibrationYaml((dir.path() / "short.yaml").string()); },
+              {"short.yaml", "D1 has 3 coefficients"});
+}
+
+TEST(ZedConf, ReadsTheSectionOfTheImageSize) {
+  REQUIRE_SHARED_DATA("calibration/zed_conf");
+  const std::string path = (SharedData() / "calibration/zed_conf/zed-cam-sn-1010.conf").string();
+  const StereoCalibration hd = ReadZedConf(path, 1280, 720);
+  EXPECT_EQ(hd.left.width, 1280);
+  EXPECT_EQ(hd.left.height, 720);
+  EXPECT_DOUBLE_EQ(hd.left.fx, 700.819);
+  EXPECT_DOUBLE_EQ(hd.left.fy, 700.819);
+  EXPECT_DOUBLE_EQ(hd.left.cx, 665.465);
+  EXPECT_DOUBLE_EQ(hd.left.cy, 371.953);
+  EXPECT_DOUBLE_EQ(hd.left.distortion[0], -0.174318);
+  EXPECT_DOUBLE_EQ(hd.left.distortion[1], 0.0261121);
+  EXPECT_DOUBLE_EQ(hd.right.fx, 698.76);
+  EXPECT_DOUBLE_EQ(hd.right.cx, 640.082);
+  EXPECT_DOUBLE_EQ(hd.right.cy, 375.129);
+  EXPECT_DOUBLE_EQ(hd.right.distortion[0], -0.172731);
+  EXPECT_NEAR(hd.BaselineM(), 0.120, 1e-12);  // Baseline=120 (mm)
+  cv::Vec3d rodrigues;
+  cv::Rodrigues(hd.right_from_left_R, rodrigues);
+  EXPECT_NEAR(rodrigues[0], 0.00497864, 1e-9);   // RX_HD
+  EXPECT_NEAR(rodrigues[1], 0.00958521, 1e-9);   // CV_HD
+  EXPECT_NEAR(rodrigues[2], -0.00185401, 1e-9);  // RZ_HD
+  // The right camera sits 120 mm along +x of the left camera.
+  const cv::Vec3d right_centre = -(hd.right_from_left_R.t() * hd.right_from_left_t);
+  EXPECT_NEAR(right_centre[0], 0.120, 1e-12);
+  EXPECT_NEAR(right_centre[1], 0, 1e-12);
+
+  const StereoCalibration vga = ReadZedConf(path, 672, 376);
+  EXPECT_DOUBLE_EQ(vga.left.fx, 350.409);
+  EXPECT_DOUBLE_EQ(vga.right.cx, 335.541);
+  const StereoCalibration k2 = ReadZedConf(path, 2208, 1242);
+  EXPECT_DOUBLE_EQ(k2.left.cx, 1157.93);
+  const StereoCalibration fhd = ReadZedConf(path, 1920, 1080);
+  EXPECT_DOUBLE_EQ(fhd.right.cy, 573.257);
+  ExpectError([&] { ReadZedConf(path, 640, 480); },
+              {"zed-cam-sn-1010.conf", "640x480", "1280x720"});
+}
+
+TEST(ZedConf, AcceptsRyAndTranslationsAndRejectsIncompleteFiles) {
+  TempDir dir;
+  const std::string cams =
+      "[LEFT_CAM_VGA]\nfx=350\nfy=351\ncx=336\ncy=188\nk1=-0.17\nk2=0.026\n"
+      "[RIGHT_CAM_VGA]\nfx=349\nfy=349\ncx=335\ncy=190\nk1=-0.17\nk2=0.025\n";
+  const std::string conf =
+      dir.Write("SN1.conf", cams +
+                                "[STEREO]\nBaseline=63\nTY_VGA=1.5\nTZ_VGA=-0.5\nRY_VGA=0.01\n"
+                                "RX_VGA=0\nRZ_VGA=0\n");
+  const StereoCalibration c = ReadZedConf(conf, 672, 376);
+  const cv::Vec3d right_centre = -(c.right_from_left_R.t() * c.right_from_left_t);
+  EXPECT_NEAR(right_centre[0], 0.063, 1e-12);
+  EXPECT_NEAR(right_centre[1], 0.0015, 1e-12);
+  EXPECT_NEAR(right_centre[2], -0.0005, 1e-12);
+  cv::Vec3d rodrigues;
+  cv::Rodrigues(c.right_from_left_R, rodrigues);
+  EXPECT_NEAR(rodrigues[1], 0.01, 1e-12);
+
+  const std::string no_fx = dir.Write(
+      "SN2.conf", "[LEFT_CAM_VGA]\nfy=351\ncx=336\ncy=188\n" + cams.substr(cams.find("[RIGHT")) +
+                      "[STEREO]\nBaseline=63\nCV_VGA=0\nRX_VGA=0\nRZ_VGA=0\n");
+  ExpectError([&] { ReadZedConf(no_fx, 672, 376); }, {"SN2.conf", "[left_cam_vga] fx"});
+  const std::string no_baseline =
+      dir.Write("SN3.conf", cams + "[STEREO]\nCV_VGA=0\nRX_VGA=0\nRZ_VGA=0\n");
+  ExpectError([&] { ReadZedConf(no_baseline, 672, 376); }, {"SN3.conf", "baseline"});
+  const std::string zero_baseline =
+      dir.Write("SN4.conf", cams + "[STEREO]\nBaseline=0\nCV_VGA=0\nRX_VGA=0\nRZ_VGA=0\n");
+  ExpectError([&] { ReadZedConf(zero_baseline, 672, 376); }, {"SN4.conf", "baseline is zero"});
+  const std::string not_number =
+      dir.Write("SN5.conf", cams + "[STEREO]\nBaseline=12,5\nCV_VGA=0\nRX_VGA=0\nRZ_VGA=0\n");
+  ExpectError([&] { ReadZedConf(not_number, 672, 376); }, {"SN5.conf", "'12,5' is not a number"});
+}
+
+TEST(KalibrCamchain, ReadsTheEurocCamchain) {
+  REQUIRE_SHARED_DATA("calibration/kalibr_camchain");
+  const std::string path =
+      (SharedData() / "calibration/kalibr_camchain/euroc_camchain.yaml").string();
+  std::vector<std::string> notes;
+  const StereoCalibration c = ReadKalibrCamchain(path, &notes);
+  EXPECT_EQ(c.left.width, 752);
+  EXPECT_EQ(c.left.height, 480);
+  EXPECT_DOUBLE_EQ(c.left.fx, 461.3418503026154);
+  EXPECT_DOUBLE_EQ(c.left.fy, 460.13885656354387);
+  EXPECT_DOUBLE_EQ(c.left.cx, 366.4281018364134);
+  EXPECT_DOUBLE_EQ(c.left.cy, 248.8415565479774);
+  EXPECT_DOUBLE_EQ(c.right.fx, 459.6820431465863);
+  EXPECT_DOUBLE_EQ(c.right.cy, 255.55347731935623);
+  // T_cn_cnm1 is cam1_from_cam0 = right_from_left.
+  EXPECT_DOUBLE_EQ(c.right_from_left_t[0], -0.11006339056724425);
+  EXPECT_DOUBLE_EQ(c.right_from_left_t[1], 0.000510253673254922);
+  EXPECT_DOUBLE_EQ(c.right_from_left_t[2], -0.0006164896618526655);
+  EXPECT_DOUBLE_EQ(c.right_from_left_R(0, 1), 0.0022551294207702314);
+  EXPECT_DOUBLE_EQ(c.right_from_left_R(2, 1), -0.014173982710466103);
+  EXPECT_NEAR(c.BaselineM(), 0.110067, 1e-6);
+  // Equidistant distortion, converted (one note per camera).
+  ASSERT_EQ(notes.size(), 2u);
+  EXPECT_NE(notes[0].find("equidistant"), std::string::npos);
+  ASSERT_EQ(c.left.distortion.size(), 8u);
+}
+
+// The rational model fitted to an equidistant camera must project like it, everywhere in the
+// image: compare with OpenCV's own fisheye projection.
+TEST(KalibrCamchain, RationalFitProjectsLikeTheEquidistantModel) {
+  CameraIntrinsics cam{752, 480, 461.34, 460.14, 366.43, 248.84, {}};
+  const std::array<double, 4> k = {-0.011602611404146694, 0.05399058892805103, -0.07542693754837938,
+                                   0.03666365316319072};
+  double fit_px = -1;
+  cam.distortion = RationalFromEquidistant(cam, k, &fit_px);
+  EXPECT_GE(fit_px, 0);
+  EXPECT_LT(fit_px, 0.05);
+  // Points whose equidistant projection fills the image, projected by both models.
+  std::vector<cv::Point2d> pixels;
+  for (int v = 0; v < cam.height; v += 24) {
+    for (int u = 0; u < cam.width; u += 24) pixels.emplace_back(u, v);
+  }
+  pixels.emplace_back(cam.width - 1, cam.height - 1);
+  std::vector<cv::Point2d> undistorted;
+  const cv::Mat K(cam.K()), D = (cv::Mat_<double>(1, 4) << k[0], k[1], k[2], k[3]);
+  cv::fisheye::undistortPoints(pixels, undistorted, K, D);
+  std::vector<cv::Point3d> rays;
+  for (const auto& p : undistorted) rays.emplace_back(p.x, p.y, 1.0);
+  std::vector<cv::Point2d> fisheye_px, rational_px;
+  cv::fisheye::projectPoints(rays, fisheye_px, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D);
+  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, cam.DistortionMat(),
+                    rational_px);
+  double worst = 0;
+  for (size_t i = 0; i < rays.size(); ++i)
+    worst = std::max(worst, cv::norm(fisheye_px[i] - rational_px[i]));
+  EXPECT_LT(worst, 0.05) << "largest difference of the fitted model, px";
+  // And the fisheye round trip itself is exact: the comparison is meaningful.
+  EXPECT_LT(cv::norm(fisheye_px.back() - pixels.back()), 1e-3);
+}
+
+TEST(KalibrCamchain, RejectsIncompleteChains) {
+  TempDir dir;
+  const std::string cam0 =
+      "cam0:\n  camera_model: pinhole\n  distortion_coeffs: [0.1, 0.01, 0, 0]\n"
+      "  distortion_model: radtan\n  intrinsics: [450, 450, 376, 240]\n  resolution: [752, 480]\n";
+  const std::string cam1_head =
+      "cam1:\n  camera_model: pinhole\n  distortion_coeffs: [0.1, 0.01, 0, 0]\n"
+      "  distortion_model: radtan\n  intrinsics: [450, 450, 376, 240]\n  resolution: [752, 480]\n";
+  const std::string pose =
+      "  T_cn_cnm1:\n  - [1, 0, 0, -0.1]\n  - [0, 1, 0, 0]\n  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]\n";
+  const StereoCalibration ok = ReadKalibrCamchain(dir.Write("ok.yaml", cam0 + cam1_head + pose));
+  EXPECT_DOUBLE_EQ(ok.right_from_left_t[0], -0.1);
+  EXPECT_EQ(ok.left.distortion, (std::vector<double>{0.1, 0.01, 0, 0}));
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("nopose.yaml", cam0 + cam1_head)); },
+              {"nopose.yaml", "cam1", "T_cn_cnm1"});
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("nocam1.yaml", cam0)); }, {"nocam1.yaml", "cam1"});
+  std::string omni = cam0 + cam1_head + pose;
+  omni.replace(omni.find("pinhole"), 7, "omni");
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("omni.yaml", omni)); }, {"omni.yaml", "omni"});
+}
+
+TEST(EurocSensors, ReadsTheRealSensorYamls) {
+  REQUIRE_SHARED_DATA("euroc_v1_01_micro");
+  const fs::path mav0 = SharedData() / "euroc_v1_01_micro/mav0";
+  const StereoCalibration c =
+      ReadEurocSensors((mav0 / "cam0/sensor.yaml").string(), (mav0 / "cam1/sensor.yaml").string());
+  EXPECT_EQ(c.left.width, 752);
+  EXPECT_EQ(c.right.height, 480);
+  EXPECT_DOUBLE_EQ(c.left.fx, 458.654);
+  EXPECT_DOUBLE_EQ(c.left.fy, 457.296);
+  EXPECT_DOUBLE_EQ(c.left.cx, 367.215);
+  EXPECT_DOUBLE_EQ(c.left.cy, 248.375);
+  EXPECT_DOUBLE_EQ(c.right.fx, 457.587);
+  EXPECT_DOUBLE_EQ(c.right.cx, 379.999);
+  ASSERT_EQ(c.left.distortion.size(), 4u);
+  EXPECT_DOUBLE_EQ(c.left.distortion[0], -0.28340811);
+  EXPECT_DOUBLE_EQ(c.left.distortion[3], 1.76187114e-05);
+  EXPECT_DOUBLE_EQ(c.right.distortion[2], -0.00010473);
+  // The body-frame extrinsics give the same rig as Kalibr's T_cn_cnm1 (within calibration noise).
+  EXPECT_NEAR(c.BaselineM(), 0.110, 0.0005);
+  EXPECT_NEAR(c.right_from_left_t[0], -0.110, 0.001);
+  EXPECT_NEAR(c.right_from_left_t[1], 0.0004, 0.001);
+  EXPECT_NEAR(c.right_from_left_R(1, 2), 0.0142, 0.001);
+}
+
+TEST(OpenCvStereoCalib, ReadsTheChessboardCalibration) {
+  REQUIRE_SHARED_DATA("stereo_chessboard");
+  const fs::path dir = SharedData() / "stereo_chessboard";
+  const StereoCalibration c = ReadOpenCvStereoCalib((dir / "intrinsics.yml").string(),
+                                                    (dir / "extrinsics.yml").string(), 0.001);
+  EXPECT_EQ(c.left.width, 0);  // The files do not say; Capture takes it from the images.
+  EXPECT_DOUBLE_EQ(c.left.fx, 5.1805160946433762e+02);
+  EXPECT_DOUBLE_EQ(c.left.cx, 3.1388127793166115e+02);
+  EXPECT_DOUBLE_EQ(c.right.cy, 2.6149946533917870e+02);
+  ASSERT_EQ(c.left.distortion.size(), 14u);
+  EXPECT_DOUBLE_EQ(c.left.distortion[4], -1.3990433418154335e-01);
+  EXPECT_DOUBLE_EQ(c.right.distortion[7], -6.3690978055315400e-02);
+  EXPECT_DOUBLE_EQ(c.right_from_left_R(0, 1), 3.6183684149507275e-02);
+  EXPECT_NEAR(c.right_from_left_t[0], 0.091204379214855877, 1e-15);
+  EXPECT_NEAR(c.right_from_left_t[2], 0.012201294785624963, 1e-15);
+  ExpectError(
+      [&] {
+        ReadOpenCvStereoCalib((dir / "intrinsics.yml").string(), (dir / "intrinsics.yml").string(),
+                              1.0);
+      },
+      {"intrinsics.yml", "missing field 'R'"});
+  ExpectError(
+      [&] {
+        ReadOpenCvStereoCalib((dir / "intrinsics.yml").string(), (dir / "extrinsics.yml").string(),
+                              0.0);
+      },
+      {"unit"});
+}
+
+}  // namespace
+}  // namespace aerograsp

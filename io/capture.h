@@ -15,6 +15,7 @@
 // incomplete calibration — throws Error naming the file and what is wrong.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,7 +52,16 @@ class Capture {
                                        const CaptureOptions& options = CaptureOptions());
 
   const std::string& path() const { return path_; }
-  const std::string& format() const { return format_; }  // "folders", "opencv-stereo-calib", ...
+  // "<layout>" for the aerograsp layout with calibration.yaml, else "<layout>+<calibration>":
+  // "folders", "folders+zed-conf", "flat-pairs+opencv-stereo-calib", "euroc",
+  // "euroc+kalibr-camchain", "side-by-side+zed-conf", "side-by-side-video", ...
+  const std::string& format() const { return format_; }
+  // Image layout: "folders" (left/ + right/), "flat-pairs" (leftNN.jpg + rightNN.jpg in one
+  // folder), "side-by-side" (frames/), "side-by-side-video", "euroc" (mav0/cam0 + mav0/cam1).
+  const std::string& layout() const { return layout_; }
+  // Calibration source: "calibration.yaml", "opencv-stereo-calib", "zed-conf", "euroc-sensor-yaml",
+  // "kalibr-camchain".
+  const std::string& calibration_format() const { return calibration_format_; }
   const StereoCalibration& calibration() const { return calibration_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
 
@@ -68,19 +78,50 @@ class Capture {
  protected:
   std::string path_;
   std::string format_;
+  std::string layout_;
+  std::string calibration_format_;
   StereoCalibration calibration_;
   std::vector<std::string> frame_names_;
   std::vector<std::string> warnings_;
 };
 
-// Calibration readers, usable on their own (tests, `aerograsp calib`). All throw Error.
+// Calibration readers, usable on their own (tests, `aerograsp calib`). All throw Error naming the
+// file and the field. All return calibrations in the conventions of io/calibration.h (T in metres,
+// x_right = R * x_left + T) and validated (StereoCalibration::Validate), except where noted.
+
+// aerograsp's calibration.yaml, exactly what WriteCalibrationYaml writes; an optional `T_unit`
+// (m, cm, mm; default m) scales T. R may also be a Rodrigues vector.
 StereoCalibration ReadCalibrationYaml(const std::string& path);
+// OpenCV's stereo_calib sample output: intrinsics.yml (M1 D1 M2 D2) + extrinsics.yml (R T ...).
+// T is multiplied by `calib_unit` (metres per unit). The files do not hold the image size: when
+// neither has image_width/image_height the sizes are left 0 and the result is not validated
+// (Capture::Open takes the size from the images, then validates).
 StereoCalibration ReadOpenCvStereoCalib(const std::string& intrinsics_path,
                                         const std::string& extrinsics_path, double calib_unit);
-// Picks the [LEFT_CAM_*]/[RIGHT_CAM_*] section matching the image size (2K, FHD, HD, VGA).
+// ZED factory calibration (SN*.conf, INI). Picks the [LEFT_CAM_*]/[RIGHT_CAM_*] sections matching
+// the image size of ONE camera (2K 2208x1242, FHD 1920x1080, HD 1280x720, VGA 672x376).
+// [STEREO]: Baseline, TY(_res), TZ(_res) in mm give the right camera's centre in the left camera
+// frame; the rotation right_from_left is the Rodrigues vector (RX_res, CV_res or RY_res, RZ_res).
 StereoCalibration ReadZedConf(const std::string& path, int image_width, int image_height);
+// EuRoC/ASL sensor.yaml of cam0 (left) and cam1 (right): T_BS is body_from_sensor, intrinsics
+// [fu fv cu cv], resolution [w h], radial-tangential distortion_coefficients [k1 k2 p1 p2].
+// right_from_left = inverse(T_BS_cam1) * T_BS_cam0.
 StereoCalibration ReadEurocSensors(const std::string& cam0_sensor_yaml,
                                    const std::string& cam1_sensor_yaml);
-StereoCalibration ReadKalibrCamchain(const std::string& path);
+// Kalibr camchain: cam0 = left, cam1 = right, cam1.T_cn_cnm1 = cam1_from_cam0 = right_from_left.
+// Pinhole cameras with radtan or equidistant distortion. Equidistant (fisheye) distortion is
+// converted to OpenCV's rational model (see RationalFromEquidistant) so that every later stage
+// uses one distortion model; a line per converted camera, with the fit's largest pixel
+// difference, is appended to `notes` when given.
+StereoCalibration ReadKalibrCamchain(const std::string& path,
+                                     std::vector<std::string>* notes = nullptr);
+
+// Least-squares fit of OpenCV's rational distortion (k1 k2 p1 p2 k3 k4 k5 k6, p = 0) to the
+// equidistant model theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8)
+// over the radii the image covers (up to its farthest corner, +5%). `max_error_px` (optional)
+// receives the largest difference of the two models there, in pixels.
+std::vector<double> RationalFromEquidistant(const CameraIntrinsics& camera,
+                                            const std::array<double, 4>& k,
+                                            double* max_error_px = nullptr);
 
 }  // namespace aerograsp
