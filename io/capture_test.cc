@@ -1,1 +1,453 @@
+#include "io/capture.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "io/error.h"
+
+namespace aerograsp {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path SharedData() {
+  const char* root = std::getenv("AEROGRASP_SOURCE_DIR");
+  return fs::path(root ? root : ".") / ".." / "shared" / "data";
+}
+
+#define REQUIRE_SHARED_DATA(sub)                                               \
+  if (!fs::exists(SharedData() / sub)) {                                       \
+    GTEST_SKIP() << "shared data not found: " << (SharedData() / sub).string() \
+                 << " (tests on real files need ../shared/data)";              \
+  }
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() / ("aerograsp_capture_test_" + std::to_string(::getpid()) +
+                                         "_" + std::to_string(counter_++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+  std::string str() const { return path_.string(); }
+
+ private:
+  static inline int counter_ = 0;
+  fs::path path_;
+};
+
+template <typename F>
+void ExpectError(F f, std::initializer_list<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no Error thrown";
+  } catch (const Error& e) {
+    for (const std::string& p : parts) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos)
+          << "message '" << e.what() << "' lacks '" << p << "'";
+    }
+  }
+}
+
+StereoCalibration SmallCalibration(int w = 64, int h = 48) {
+  StereoCalibration c;
+  c.left = {w, h, 60.0, 60.0, w / 2.0, h / 2.0, {}};
+  c.right = c.left;
+  c.right_from_left_t = {-0.1, 0, 0};
+  return c;
+}
+
+// Image whose pixels encode (frame, camera): constant value 10 * frame + 100 * camera + 5.
+cv::Mat Level(int w, int h, int frame, int camera) {
+  return cv::Mat(h, w, CV_8UC1, cv::Scalar(10 * frame + 100 * camera + 5));
+}
+
+// calibration.yaml + left/ + right/ with `n` frames of w x h.
+void WriteFolders(const fs::path& root, int n, int w = 64, int h = 48) {
+  fs::create_directories(root / "left");
+  fs::create_directories(root / "right");
+  WriteCalibrationYaml(SmallCalibration(w, h), (root / "calibration.yaml").string());
+  for (int i = 0; i < n; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    cv::imwrite((root / "left" / name).string(), Level(w, h, i, 0));
+    cv::imwrite((root / "right" / name).string(), Level(w, h, i, 1));
+  }
+}
+
+TEST(Capture, OpensTheFoldersLayoutAndReadsFrames) {
+  TempDir dir;
+  WriteFolders(dir.path(), 3);
+  const auto capture = Capture::Open(dir.str());
+  EXPECT_EQ(capture->format(), "folders");
+  EXPECT_EQ(capture->layout(), "folders");
+  EXPECT_EQ(capture->calibration_format(), "calibration.yaml");
+  ASSERT_EQ(capture->size(), 3u);
+  EXPECT_EQ(capture->frame_name(2), "000002.png");
+  EXPECT_EQ(capture->LeftImageName(1), "left/000001.png");
+  EXPECT_EQ(capture->RightImageName(1), "right/000001.png");
+  EXPECT_DOUBLE_EQ(capture->calibration().BaselineM(), 0.1);
+  EXPECT_TRUE(capture->warnings().empty());
+  const StereoFrame f = capture->Read(2);
+  EXPECT_EQ(f.name, "000002.png");
+  EXPECT_EQ(f.left.type(), CV_8UC1);
+  EXPECT_EQ(f.left.at<uint8_t>(10, 10), 25);
+  EXPECT_EQ(f.right.at<uint8_t>(10, 10), 125);
+  EXPECT_THROW(capture->Read(3), Error);
+}
+
+TEST(Capture, ReadIsThreadSafeForFolders) {
+  TempDir dir;
+  WriteFolders(dir.path(), 8);
+  const auto capture = Capture::Open(dir.str());
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 16; ++k) {
+        const int i = (t * 3 + k) % 8;
+        const StereoFrame f = capture->Read(static_cast<size_t>(i));
+        if (f.left.at<uint8_t>(0, 0) != 10 * i + 5 || f.right.at<uint8_t>(0, 0) != 10 * i + 105)
+          ++wrong;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0);
+}
+
+TEST(Capture, RejectsBadFolderCaptures) {
+  {
+    TempDir dir;
+    WriteFolders(dir.path(), 3);
+    fs::remove(dir.path() / "right" / "000001.png");
+    ExpectError([&] { Capture::Open(dir.str()); }, {"unpaired", "000001.png", "left/", "right/"});
+  }
+  {
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    fs::remove_all(dir.path() / "right");
+    ExpectError([&] { Capture::Open(dir.str()); }, {dir.str(), "no right/"});
+  }
+  {
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    fs::remove(dir.path() / "calibration.yaml");
+    ExpectError([&] { Capture::Open(dir.str()); }, {dir.str(), "no calibration found"});
+  }
+  {
+    TempDir dir;
+    fs::create_directories(dir.path() / "left");
+    fs::create_directories(dir.path() / "right");
+    WriteCalibrationYaml(SmallCalibration(), (dir.path() / "calibration.yaml").string());
+    ExpectError([&] { Capture::Open(dir.str()); }, {"hold no images"});
+  }
+  {  // Images of a size the calibration does not describe.
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    WriteCalibrationYaml(SmallCalibration(80, 48), (dir.path() / "calibration.yaml").string());
+    ExpectError([&] { Capture::Open(dir.str()); }, {"000000.png", "64x48", "describes 80x48"});
+  }
+  {  // A later frame of another size is caught by Read.
+    TempDir dir;
+    WriteFolders(dir.path(), 3);
+    cv::imwrite((dir.path() / "right" / "000002.png").string(), Level(32, 48, 2, 1));
+    const auto capture = Capture::Open(dir.str());
+    EXPECT_NO_THROW(capture->Read(1));
+    ExpectError([&] { capture->Read(2); }, {"right/000002.png", "32x48"});
+  }
+  {  // An unreadable image.
+    TempDir dir;
+    WriteFolders(dir.path(), 3);
+    std::ofstream(dir.path() / "left" / "000001.png") << "not a png";
+    const auto capture = Capture::Open(dir.str());
+    ExpectError([&] { capture->Read(1); }, {"left/000001.png", "unreadable"});
+    std::ofstream(dir.path() / "left" / "000000.png") << "not a png";
+    ExpectError([&] { Capture::Open(dir.str()); }, {"left/000000.png", "unreadable"});
+  }
+  {  // Malformed / incomplete calibration.
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    std::ofstream(dir.path() / "calibration.yaml")
+        << "%YAML:1.0\nimage_width: 64\nimage_height: 48\n";
+    ExpectError([&] { Capture::Open(dir.str()); }, {"calibration.yaml", "missing field 'M1'"});
+  }
+  {  // Non-positive focal length.
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    StereoCalibration c = SmallCalibration();
+    c.right.fy = 0;
+    WriteCalibrationYaml(c, (dir.path() / "calibration.yaml").string());
+    ExpectError([&] { Capture::Open(dir.str()); },
+                {"calibration.yaml", "right camera", "focal length"});
+  }
+  {  // Zero baseline.
+    TempDir dir;
+    WriteFolders(dir.path(), 2);
+    StereoCalibration c = SmallCalibration();
+    c.right_from_left_t = {0, 0, 0};
+    WriteCalibrationYaml(c, (dir.path() / "calibration.yaml").string());
+    ExpectError([&] { Capture::Open(dir.str()); }, {"calibration.yaml", "baseline is zero"});
+  }
+  ExpectError([] { Capture::Open("/nonexistent/capture"); }, {"/nonexistent/capture", "no such"});
+  {
+    TempDir dir;
+    ExpectError([&] { Capture::Open(dir.str()); }, {dir.str(), "no stereo images found"});
+  }
+  {
+    CaptureOptions bad;
+    bad.calib_unit = 0;
+    std::string error;
+    EXPECT_FALSE(bad.Check(&error));
+    EXPECT_NE(error.find("calib_unit"), std::string::npos);
+  }
+}
+
+TEST(Capture, WarnsAboutImplausibleBaselines) {
+  TempDir dir;
+  WriteFolders(dir.path(), 1);
+  StereoCalibration c = SmallCalibration();
+  c.right_from_left_t = {-120, 0, 0};  // Millimetres written as metres.
+  WriteCalibrationYaml(c, (dir.path() / "calibration.yaml").string());
+  const auto capture = Capture::Open(dir.str());
+  ASSERT_EQ(capture->warnings().size(), 1u);
+  EXPECT_NE(capture->warnings()[0].find("baseline 120 m looks implausible"), std::string::npos);
+}
+
+TEST(Capture, ReadsSideBySideFrames) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "frames");
+  WriteCalibrationYaml(SmallCalibration(), (dir.path() / "calibration.yaml").string());
+  for (int i = 0; i < 2; ++i) {
+    cv::Mat sbs;
+    cv::hconcat(Level(64, 48, i, 0), Level(64, 48, i, 1), sbs);
+    cv::imwrite((dir.path() / "frames" / ("f" + std::to_string(i) + ".png")).string(), sbs);
+  }
+  const auto capture = Capture::Open(dir.str());
+  EXPECT_EQ(capture->format(), "side-by-side");
+  ASSERT_EQ(capture->size(), 2u);
+  EXPECT_EQ(capture->LeftImageName(1), "left/f1.png");
+  const StereoFrame f = capture->Read(1);
+  EXPECT_EQ(f.left.size(), cv::Size(64, 48));
+  EXPECT_EQ(f.left.at<uint8_t>(5, 63), 15);
+  EXPECT_EQ(f.right.at<uint8_t>(5, 0), 115);
+  // A frame that is not twice as wide as the calibration.
+  cv::imwrite((dir.path() / "frames" / "f1.png").string(), Level(64, 48, 1, 0));
+  ExpectError([&] { capture->Read(1); },
+              {"frames/f1.png", "side-by-side image is 64x48", "two 64x48"});
+}
+
+TEST(Capture, ReadsSideBySideVideoInAnyOrderAndFromThreads) {
+  TempDir dir;
+  const fs::path video = dir.path() / "stereo.avi";
+  {
+    cv::VideoWriter writer(video.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10,
+                           cv::Size(128, 48), true);
+    ASSERT_TRUE(writer.isOpened()) << "OpenCV cannot write MJPG .avi here";
+    for (int i = 0; i < 6; ++i) {
+      cv::Mat sbs, bgr;
+      cv::hconcat(Level(64, 48, i, 0), Level(64, 48, i, 1), sbs);
+      cv::cvtColor(sbs, bgr, cv::COLOR_GRAY2BGR);
+      writer.write(bgr);
+    }
+  }
+  WriteCalibrationYaml(SmallCalibration(), (dir.path() / "calibration.yaml").string());
+  for (const std::string& path : {video.string(), dir.str()}) {
+    const auto capture = Capture::Open(path);
+    EXPECT_EQ(capture->format(), "side-by-side-video");
+    ASSERT_EQ(capture->size(), 6u);
+    EXPECT_EQ(capture->frame_name(4), "000004.png");
+    for (size_t i : {4u, 1u, 2u, 5u, 0u}) {
+      const StereoFrame f = capture->Read(i);
+      EXPECT_NEAR(cv::mean(f.left)[0], 10.0 * i + 5, 3) << path << " frame " << i;
+      EXPECT_NEAR(cv::mean(f.right)[0], 10.0 * i + 105, 3) << path << " frame " << i;
+    }
+    std::atomic<int> wrong{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 3; ++t) {
+      threads.emplace_back([&, t] {
+        for (int k = 0; k < 6; ++k) {
+          const size_t i = static_cast<size_t>((t + k) % 6);
+          if (std::abs(cv::mean(capture->Read(i).left)[0] - (10.0 * i + 5)) > 3) ++wrong;
+        }
+      });
+    }
+    for (auto& th : threads) th.join();
+    EXPECT_EQ(wrong.load(), 0);
+  }
+}
+
+TEST(Capture, ReadsOpenCvStereoCalibWithTheImageSizeFromTheImages) {
+  REQUIRE_SHARED_DATA("stereo_chessboard");
+  TempDir dir;
+  WriteFolders(dir.path(), 2, 640, 512);
+  fs::remove(dir.path() / "calibration.yaml");
+  fs::copy_file(SharedData() / "stereo_chessboard/intrinsics.yml", dir.path() / "intrinsics.yml");
+  ExpectError([&] { Capture::Open(dir.str()); }, {"extrinsics.yml", "missing"});
+  fs::copy_file(SharedData() / "stereo_chessboard/extrinsics.yml", dir.path() / "extrinsics.yml");
+  {
+    const auto capture = Capture::Open(dir.str());
+    EXPECT_EQ(capture->format(), "folders+opencv-stereo-calib");
+    EXPECT_EQ(capture->calibration().left.width, 640);
+    EXPECT_EQ(capture->calibration().right.height, 512);
+    EXPECT_NEAR(capture->calibration().BaselineM(), 92.1, 0.05);  // |T| = 92.1 units
+    bool unit_warning = false;
+    for (const auto& w : capture->warnings()) {
+      unit_warning |= w.find("--capture.calib_unit") != std::string::npos;
+    }
+    EXPECT_TRUE(unit_warning);
+  }
+  CaptureOptions mm;
+  mm.calib_unit = 0.001;
+  const auto capture = Capture::Open(dir.str(), mm);
+  EXPECT_NEAR(capture->calibration().BaselineM(), 0.0921, 0.00005);
+  for (const auto& w : capture->warnings())
+    EXPECT_EQ(w.find("implausible"), std::string::npos) << w;
+}
+
+TEST(Capture, ReadsTheRealChessboardFolder) {
+  REQUIRE_SHARED_DATA("stereo_chessboard");
+  CaptureOptions mm;
+  mm.calib_unit = 0.001;
+  const auto capture = Capture::Open((SharedData() / "stereo_chessboard").string(), mm);
+  EXPECT_EQ(capture->format(), "flat-pairs+opencv-stereo-calib");
+  ASSERT_EQ(capture->size(), 25u);
+  EXPECT_EQ(capture->frame_name(0), "left01.jpg");
+  EXPECT_EQ(capture->RightImageName(24), "right25.jpg");
+  EXPECT_EQ(capture->calibration().left.width, 640);
+  EXPECT_EQ(capture->calibration().left.height, 512);
+  EXPECT_DOUBLE_EQ(capture->calibration().left.fx, 5.1805160946433762e+02);
+  // T = [91.2, -2.6, 12.2]: the camera called right sits at -x of the one called left.
+  bool swapped = false;
+  for (const auto& w : capture->warnings()) swapped |= w.find("swapped") != std::string::npos;
+  EXPECT_TRUE(swapped);
+  const StereoFrame f = capture->Read(24);
+  EXPECT_EQ(f.left.size(), cv::Size(640, 512));
+  EXPECT_EQ(f.left.type(), CV_8UC1);
+}
+
+TEST(Capture, ReadsZedConfWithFolders) {
+  REQUIRE_SHARED_DATA("calibration/zed_conf");
+  TempDir dir;
+  WriteFolders(dir.path(), 1, 672, 376);
+  fs::remove(dir.path() / "calibration.yaml");
+  fs::copy_file(SharedData() / "calibration/zed_conf/zed-cam-sn-1010.conf",
+                dir.path() / "SN1010.conf");
+  const auto capture = Capture::Open(dir.str());
+  EXPECT_EQ(capture->format(), "folders+zed-conf");
+  EXPECT_DOUBLE_EQ(capture->calibration().left.fx, 350.409);
+  EXPECT_DOUBLE_EQ(capture->calibration().right.cx, 335.541);
+  EXPECT_NEAR(capture->calibration().BaselineM(), 0.120, 1e-12);
+  // Images of no ZED resolution.
+  TempDir other;
+  WriteFolders(other.path(), 1, 640, 480);
+  fs::remove(other.path() / "calibration.yaml");
+  fs::copy_file(dir.path() / "SN1010.conf", other.path() / "SN1010.conf");
+  ExpectError([&] { Capture::Open(other.str()); }, {"SN1010.conf", "640x480"});
+}
+
+TEST(Capture, ReadsTheRealEurocFolder) {
+  REQUIRE_SHARED_DATA("euroc_v1_01_micro");
+  const auto capture = Capture::Open((SharedData() / "euroc_v1_01_micro").string());
+  EXPECT_EQ(capture->format(), "euroc");
+  ASSERT_EQ(capture->size(), 95u);  // cam1/data.csv lists 4 more rows whose images are absent.
+  EXPECT_EQ(capture->frame_name(0), "1403715273262142976.png");
+  EXPECT_EQ(capture->frame_name(94), "1403715277962142976.png");
+  EXPECT_EQ(capture->LeftImageName(0), "mav0/cam0/data/1403715273262142976.png");
+  EXPECT_EQ(capture->RightImageName(0), "mav0/cam1/data/1403715273262142976.png");
+  ASSERT_EQ(capture->warnings().size(), 1u);
+  EXPECT_NE(capture->warnings()[0].find("4 data.csv rows"), std::string::npos);
+  EXPECT_DOUBLE_EQ(capture->calibration().left.fx, 458.654);
+  const StereoFrame f = capture->Read(94);
+  EXPECT_EQ(f.left.size(), cv::Size(752, 480));
+  EXPECT_EQ(f.right.type(), CV_8UC1);
+}
+
+// A copy of the EuRoC layout with the real first frames, for layouts and failures.
+void WriteEurocCopy(const fs::path& root, int n) {
+  const fs::path src = SharedData() / "euroc_v1_01_micro/mav0";
+  for (const char* cam : {"cam0", "cam1"}) {
+    fs::create_directories(root / "mav0" / cam / "data");
+    fs::copy_file(src / cam / "sensor.yaml", root / "mav0" / cam / "sensor.yaml");
+    std::ifstream in(src / cam / "data.csv");
+    std::ofstream out(root / "mav0" / cam / "data.csv");
+    std::string line;
+    int rows = 0;
+    while (std::getline(in, line) && rows <= n) {
+      out << line << "\n";
+      if (line[0] == '#') continue;
+      const std::string file = line.substr(line.find(',') + 1);
+      fs::copy_file(src / cam / "data" / file, root / "mav0" / cam / "data" / file);
+      ++rows;
+      if (rows == n) break;
+    }
+  }
+}
+
+TEST(Capture, ReadsEurocWithAKalibrCamchainAndRejectsBrokenOnes) {
+  REQUIRE_SHARED_DATA("euroc_v1_01_micro");
+  REQUIRE_SHARED_DATA("calibration/kalibr_camchain");
+  {
+    TempDir dir;
+    WriteEurocCopy(dir.path(), 3);
+    fs::copy_file(SharedData() / "calibration/kalibr_camchain/euroc_camchain.yaml",
+                  dir.path() / "camchain-euroc.yaml");
+    const auto capture = Capture::Open(dir.str());
+    EXPECT_EQ(capture->format(), "euroc+kalibr-camchain");
+    EXPECT_EQ(capture->size(), 3u);
+    EXPECT_DOUBLE_EQ(capture->calibration().left.fx, 461.3418503026154);
+    // Opening mav0 itself works too.
+    EXPECT_EQ(Capture::Open((dir.path() / "mav0").string())->size(), 3u);
+  }
+  {  // Without data.csv the file names are the timestamps.
+    TempDir dir;
+    WriteEurocCopy(dir.path(), 3);
+    fs::remove(dir.path() / "mav0/cam0/data.csv");
+    fs::remove(dir.path() / "mav0/cam1/data.csv");
+    const auto capture = Capture::Open(dir.str());
+    EXPECT_EQ(capture->size(), 3u);
+    EXPECT_EQ(capture->frame_name(1), "1403715273312143104.png");
+  }
+  {  // An image listed in data.csv is missing while its partner exists.
+    TempDir dir;
+    WriteEurocCopy(dir.path(), 3);
+    fs::remove(dir.path() / "mav0/cam1/data/1403715273312143104.png");
+    ExpectError([&] { Capture::Open(dir.str()); },
+                {"mav0/cam1/data/1403715273312143104.png", "missing"});
+  }
+  {  // An unpaired image.
+    TempDir dir;
+    WriteEurocCopy(dir.path(), 3);
+    std::ofstream(dir.path() / "mav0/cam0/data.csv", std::ios::app)
+        << "1403715279000000000,1403715279000000000.png\n";
+    fs::copy_file(dir.path() / "mav0/cam0/data/1403715273262142976.png",
+                  dir.path() / "mav0/cam0/data/1403715279000000000.png");
+    ExpectError([&] { Capture::Open(dir.str()); }, {"unpaired", "1403715279000000000.png"});
+  }
+  {  // Malformed data.csv and sensor.yaml.
+    TempDir dir;
+    WriteEurocCopy(dir.path(), 2);
+    std::ofstream(dir.path() / "mav0/cam1/data.csv", std::ios::app) << "garbage line\n";
+    ExpectError([&] { Capture::Open(dir.str()); }, {"cam1/data.csv:4", "timestamp_ns,filename"});
+    std::ofstream(dir.path() / "mav0/cam1/sensor.yaml") << "%YAML:1.0\nsensor_type: camera\n";
+    ExpectError([&] { Capture::Open(dir.str()); },
+                {"cam1/sensor.yaml", "missing field 'intrinsics'"});
+  }
+}
+
+}  // namespace
+}  // namespace aerograsp
