@@ -6,3 +6,13 @@
 add_subdirectory(features)
 add_subdirectory(runtime)
 add_subdirectory(synth)
+
+aerograsp_add_library(NAME aerograsp_modeling
+  SRCS
+    build.cc
+    bundle_adjustment.cc
+    geometry.cc
+    segmentation.cc
+    tracks.cc
+  PUBLIC_LINK aerograsp_runtime Ceres::ceres
+)

@@ -1,0 +1,69 @@
+// `aerograsp build`: a stereo capture in, a metric feature model out (paper §3.1-3.2).
+//
+// Stages, each timed and reported through Progress (cancellable between units of work):
+//   features   rectify each pair (maps computed once), detect + describe both images, keep the
+//              stereo-consistent pairs (modeling/runtime/stereo_features.h), in parallel
+//   matching   verified frame pairs: sequential, a small window, loop closure (modeling/tracks.h)
+//   tracks     Algorithm 1 and the union of matches into tracks; tracks seen < k frames dropped
+//   poses      initial poses chained from the sequential pairs, points from stereo
+//   bundle     Ceres bundle adjustment, stereo rig (metric) or left-only + SVD scale
+//   segment    support plane, central cluster, crop box; the object frame (modeling/segmentation.h)
+//   model      representative descriptors per point, colours, views, observations
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "io/capture.h"
+#include "io/model.h"
+#include "modeling/bundle_adjustment.h"
+#include "modeling/features/features.h"
+#include "modeling/runtime/stereo_features.h"
+#include "modeling/segmentation.h"
+#include "modeling/tracks.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+class Progress;
+
+struct BuildOptions {
+  // Use every n-th frame of the capture.
+  int frame_step = 1;
+  // Fewest stable stereo features (all frames) for an object to be modelled.
+  int min_stable_features = 300;
+  // Most descriptors kept per model point (views that differ a lot keep more).
+  int max_descriptors_per_point = 3;
+  // Threads for per-frame work (0 = all cores).
+  int num_threads = 0;
+  // Keep 2D observations in the model (for exports and quality checks).
+  bool keep_observations = true;
+  // Object name (default: the capture folder's name).
+  std::string name;
+
+  FeatureOptions features;
+  StereoMatchOptions stereo;
+  TrackOptions tracks;
+  BundleOptions ba;
+  SegmentOptions segment;
+
+  bool Check(std::string* error) const;
+  // Registers this struct's fields and every stage's ("build.", "features.", "stereo.", ...).
+  void Register(OptionRegistry* registry);
+};
+
+struct BuildResult {
+  Model model;
+  nlohmann::json summary;  // Frames, features, tracks, BA residuals, scales, time per stage.
+  // World = the first frame's rectified left camera; kept for tests and the studio.
+  std::vector<Rigid3> cam_from_world;
+  Rigid3 object_from_world = Rigid3::Identity();
+  std::vector<int> frame_indices;  // Capture frame index of each model view.
+};
+
+// Runs the whole pipeline. Throws Error with a clear message when the capture cannot give a model
+// (e.g. "too few stable features: 42; the object needs texture"), CancelledError on cancel.
+BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Progress* progress);
+
+}  // namespace aerograsp

@@ -1,0 +1,87 @@
+// Bundle adjustment with Ceres, and the paper's stereo scale fit (§3.2).
+//
+// Cameras are the rectified left cameras of the frames (`cam_from_world`); points are track
+// positions in the world frame (the first frame's rectified left camera). Observations are
+// rectified pixels in the left image, or in the right image (camera = 1), which is the left
+// camera translated by the baseline: the calibrated rig is fixed, so a stereo adjustment is metric
+// by construction. The left-only mode is the paper's route (cvSBA could use left images only):
+// scale is then free (one translation coordinate of the second frame is held to fix the gauge)
+// and is recovered afterwards with `FitScaleToStereo`.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "modeling/geometry.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+class Progress;
+
+struct BundleOptions {
+  // "stereo": left and right observations, rig fixed (metric). "left-only": the paper's route.
+  std::string mode = "stereo";
+  // Huber loss scale, px.
+  double loss_px = 1.0;
+  // Observations with a larger reprojection error are removed between the two passes, px.
+  double max_reproj_px = 2.0;
+  // Solver iterations per pass.
+  int max_iterations = 100;
+  // Solver threads (0 = all cores).
+  int num_threads = 0;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
+struct BundleProblem {
+  double f = 0, cx = 0, cy = 0, baseline_m = 0;  // Rectified rig.
+  std::vector<Rigid3> cam_from_world;            // Per frame.
+  std::vector<Eigen::Vector3d> point_in_world;   // Per point.
+  struct Observation {
+    int frame = 0;
+    int point = 0;
+    int camera = 0;  // 0 = left, 1 = right.
+    double x = 0, y = 0;
+    bool active = true;  // False once rejected as an outlier.
+  };
+  std::vector<Observation> observations;
+
+  // Reprojection error of one observation, px.
+  double Error(const Observation& o) const;
+  // RMS over active observations, px.
+  double RmsError() const;
+};
+
+struct BundleReport {
+  double rms_before_px = 0;
+  double rms_after_px = 0;
+  int iterations = 0;
+  int num_observations = 0;
+  int removed_observations = 0;
+  std::string termination;
+};
+
+// Adjusts `problem` in place: a robust pass, outlier removal, a final pass. Frame 0 is held fixed.
+// Checks `progress` for a cancel between iterations (throws CancelledError).
+BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
+                          Progress* progress);
+
+// The paper's scale recovery: for every frame k, the similarity that best maps the model points
+// seen in k onto their stereo triangulation in k (SVD/Umeyama); the frame with the lowest mean
+// distance score gives the scale.
+struct StereoScaleFit {
+  int frame = -1;
+  double scale = 1.0;
+  double score_m = 0;  // Mean distance after the fit, metres.
+  int num_points = 0;
+};
+// `stereo_points[k]` are (point index, point_in_cam of frame k from stereo) pairs.
+StereoScaleFit FitScaleToStereo(
+    const BundleProblem& problem,
+    const std::vector<std::vector<std::pair<int, Eigen::Vector3d>>>& stereo_points);
+
+}  // namespace aerograsp

@@ -1,0 +1,57 @@
+// Separating the object from its background, and setting the object frame.
+//
+// Automatic mode (the default): the up direction comes from the support plane when one is found
+// among the points (RANSAC, normal near the camera orbit's axis) and otherwise from the orbit of
+// the modeling cameras; points on or below the support plane, far from the orbit's centre, or
+// outside the largest 3D cluster near that centre are removed. A crop box (object frame) can be
+// set by hand instead or on top. The object frame: origin at the centre of the object's base on
+// the support plane (centre of the minimum-area rectangle of the footprint), z up the plane normal,
+// x along the rectangle's long side.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "modeling/geometry.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+
+struct SegmentOptions {
+  // "auto" (plane + cluster), "plane" (plane removal only), "crop" (crop box only), "none".
+  std::string mode = "auto";
+  // Support plane inlier distance, m.
+  double plane_threshold_m = 0.003;
+  // Fewest points (fraction of all) on a plane for it to count as the support plane.
+  double min_plane_fraction = 0.08;
+  // Points closer than this are in one cluster, m.
+  double cluster_radius_m = 0.012;
+  // Points farther than this fraction of the orbit radius from the orbit axis are background.
+  double max_axis_distance_fraction = 0.6;
+  // Hand-set crop box in the object frame, "xmin,ymin,zmin,xmax,ymax,zmax" in metres (empty = none).
+  std::string crop_box;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
+struct SegmentationResult {
+  std::vector<char> keep;                         // Per input point.
+  Rigid3 object_from_world = Rigid3::Identity();
+  bool plane_found = false;
+  int plane_inliers = 0;
+  int num_kept = 0;
+  Eigen::Vector3d bbox_min_in_object = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bbox_max_in_object = Eigen::Vector3d::Zero();
+  std::string up_source;  // "support plane" or "camera orbit".
+};
+
+// `cam_from_world` are the modeling cameras (rectified left, OpenCV axes).
+SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& point_in_world,
+                                 const std::vector<Rigid3>& cam_from_world,
+                                 const SegmentOptions& options);
+
+}  // namespace aerograsp
