@@ -34,11 +34,16 @@ struct Grasp {
 
   // 4x4 pose of the gripper frame in the object frame (columns x, y, z, position).
   Eigen::Matrix4d ObjectFromGrasp() const;
+  // Throws Error naming the grasp unless both axes are unit vectors (within kAxisTolerance),
+  // orthogonal (|dot| within kAxisTolerance), the position is finite, the opening width is
+  // positive, the approach distance is not negative and the quality is at most 1.
+  void Validate() const;
+  static constexpr double kAxisTolerance = 1e-3;
 };
 
 // The feature type used to build the model; the detector must compute the same one.
 struct FeatureConfig {
-  std::string detector = "orb";    // Factory name, see modeling/features/features.h.
+  std::string detector = "orb";  // Factory name, see modeling/features/features.h.
   std::string descriptor = "orb";
   nlohmann::json parameters = nlohmann::json::object();  // Detector/descriptor parameters.
 };
@@ -51,8 +56,8 @@ struct PinholeCamera {
 };
 
 struct ModelingView {
-  std::string name;         // Frame name in the capture ("000012.png").
-  std::string left_image;   // Image paths relative to the capture ("left/000012.png").
+  std::string name;        // Frame name in the capture ("000012.png").
+  std::string left_image;  // Image paths relative to the capture ("left/000012.png").
   std::string right_image;
   // Pose of the rectified left camera of this frame.
   Eigen::Matrix4d cam_from_object = Eigen::Matrix4d::Identity();
@@ -98,14 +103,19 @@ struct Model {
   std::vector<ModelingView> views;
   std::vector<Observation> observations;  // Optional (quality checks, COLMAP export).
 
-  nlohmann::json statistics = nlohmann::json::object();    // Build summary numbers.
+  nlohmann::json statistics = nlohmann::json::object();     // Build summary numbers.
   nlohmann::json build_options = nlohmann::json::object();  // Options used (registry JSON).
   std::string tool_version;
   std::string capture_path;
   std::string created_utc;  // ISO 8601.
 
   size_t num_points() const { return points_in_object.size(); }
-  // Throws Error when sizes/counts are inconsistent (what a reader must never accept).
+  // Throws Error when sizes/counts are inconsistent (what a reader must never accept): per-point
+  // arrays of different lengths, descriptors that are not one CV_8UC1/CV_32FC1 row per entry of
+  // descriptor_point, indices out of range (descriptor_point < points, observation point/view/
+  // camera), non-finite numbers, an inverted bounding box, poses or rectification rotations that
+  // are not rigid, invalid grasps (Grasp::Validate), a missing camera while views or observations
+  // exist, and a calibration that fails StereoCalibration::Validate (when one is set).
   void Validate() const;
 };
 
