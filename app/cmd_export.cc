@@ -1,11 +1,92 @@
+// `aerograsp export MODEL --ply FILE --json FILE --colmap DIR`: a model's points as binary PLY
+// (MeshLab, CloudCompare), everything as JSON, or its modeling frames as a COLMAP text model.
+#include <filesystem>
+#include <memory>
+
 #include "app/command.h"
 #include "io/error.h"
+#include "io/model_io.h"
 
 namespace aerograsp {
+namespace {
+
+struct ExportCommand {
+  std::string model_path;
+  std::string ply_path;
+  std::string json_path;
+  std::string colmap_dir;
+};
+
+uintmax_t SizeOf(const std::filesystem::path& path) {
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  return ec ? 0 : size;
+}
+
+int RunExport(const ExportCommand& cmd, CommandContext& context) {
+  Progress* progress = context.progress();
+  BeginStage(progress, "reading model", 0);
+  const Model model = ReadModel(cmd.model_path);
+  nlohmann::json outputs = nlohmann::json::array();
+  std::string text;
+  if (!cmd.ply_path.empty()) {
+    BeginStage(progress, "writing PLY", 0);
+    ExportModelPly(model, cmd.ply_path);
+    outputs.push_back({{"format", "ply"},
+                       {"path", cmd.ply_path},
+                       {"points", model.num_points()},
+                       {"bytes", SizeOf(cmd.ply_path)}});
+    text += "wrote " + cmd.ply_path + "  (binary PLY, " + std::to_string(model.num_points()) +
+            " points with colours)\n";
+  }
+  if (!cmd.json_path.empty()) {
+    BeginStage(progress, "writing JSON", 0);
+    ExportModelJson(model, cmd.json_path);
+    outputs.push_back(
+        {{"format", "json"}, {"path", cmd.json_path}, {"bytes", SizeOf(cmd.json_path)}});
+    text += "wrote " + cmd.json_path + "  (JSON, descriptors base64)\n";
+  }
+  if (!cmd.colmap_dir.empty()) {
+    BeginStage(progress, "writing COLMAP model", 0);
+    ExportModelColmap(model, cmd.colmap_dir);
+    const std::filesystem::path dir(cmd.colmap_dir);
+    outputs.push_back({{"format", "colmap"},
+                       {"path", cmd.colmap_dir},
+                       {"cameras", 2},
+                       {"images", 2 * model.views.size()},
+                       {"points", model.num_points()},
+                       {"observations", model.observations.size()},
+                       {"bytes", SizeOf(dir / "cameras.txt") + SizeOf(dir / "images.txt") +
+                                     SizeOf(dir / "points3D.txt")}});
+    text += "wrote " + cmd.colmap_dir + "/{cameras,images,points3D}.txt  (COLMAP text model: " +
+            std::to_string(2 * model.views.size()) + " images of the original cameras, " +
+            std::to_string(model.num_points()) + " points, " +
+            std::to_string(model.observations.size()) + " observations)\n";
+  }
+  context.Print(text);
+  context.EmitJson({{"model", cmd.model_path}, {"name", model.name}, {"outputs", outputs}});
+  return 0;
+}
+
+}  // namespace
 
 void RegisterExportCommand(CLI::App& app, RunFunction* run) {
-  app.add_subcommand("export", "(not yet implemented)")->callback([run] {
-    *run = [](CommandContext&) -> int { throw Error("export is not implemented yet"); };
+  auto cmd = std::make_shared<ExportCommand>();
+  CLI::App* sub = app.add_subcommand(
+      "export", "Export a model as binary PLY, JSON or a COLMAP text model of its modeling frames");
+  sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required();
+  sub->add_option("--ply", cmd->ply_path, "Write the points with colours as binary PLY");
+  sub->add_option("--json", cmd->json_path,
+                  "Write everything as JSON, descriptors base64 (the global --json summary flag "
+                  "goes before 'export')");
+  sub->add_option(
+      "--colmap", cmd->colmap_dir,
+      "Write cameras.txt, images.txt, points3D.txt (original cameras) into this folder");
+  sub->callback([cmd, run] {
+    if (cmd->ply_path.empty() && cmd->json_path.empty() && cmd->colmap_dir.empty()) {
+      throw CLI::ValidationError("export", "give at least one of --ply, --json, --colmap");
+    }
+    *run = [cmd](CommandContext& context) { return RunExport(*cmd, context); };
   });
 }
 

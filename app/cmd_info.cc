@@ -1,12 +1,105 @@
+// `aerograsp info MODEL`: what a model file holds (points, descriptors, feature configuration,
+// views, grasps, bounding box, statistics, provenance), as text or with --json.
+#include <filesystem>
+#include <iomanip>
+#include <memory>
+#include <sstream>
+
 #include "app/command.h"
 #include "io/error.h"
+#include "io/model_io.h"
 
 namespace aerograsp {
+namespace {
+
+std::string FileSizeText(uintmax_t bytes) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(1);
+  if (bytes < 1024) {
+    s << bytes << " B";
+  } else if (bytes < 1024 * 1024) {
+    s << bytes / 1024.0 << " KiB";
+  } else {
+    s << bytes / (1024.0 * 1024.0) << " MiB";
+  }
+  return s.str();
+}
+
+std::string MmText(const Eigen::Vector3d& v_m) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(1) << "(" << 1000 * v_m.x() << ", " << 1000 * v_m.y() << ", "
+    << 1000 * v_m.z() << ") mm";
+  return s.str();
+}
+
+std::string AxisText(const Eigen::Vector3d& v) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(3) << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
+}
+
+int RunInfo(const std::string& path, CommandContext& context) {
+  const Model model = ReadModel(path);
+  const uintmax_t file_size = std::filesystem::file_size(path);
+  nlohmann::json summary = ModelSummary(model);
+  summary["file"] = path;
+  summary["file_size_bytes"] = file_size;
+
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(1);
+  s << "model        " << model.name << "\n";
+  s << "file         " << path << "  (" << FileSizeText(file_size) << ", format version "
+    << Model::kFormatVersion << ")\n";
+  s << "points       " << model.num_points() << "\n";
+  if (model.descriptors.empty()) {
+    s << "descriptors  none\n";
+  } else {
+    s << "descriptors  " << model.descriptors.rows << " x " << model.descriptors.cols << " "
+      << (model.descriptors.depth() == CV_8U ? "uint8 (binary, " : "float32 (")
+      << model.descriptors.cols * model.descriptors.elemSize() << " bytes each)\n";
+  }
+  s << "features     detector " << model.features.detector << ", descriptor "
+    << model.features.descriptor << ", parameters " << model.features.parameters.dump() << "\n";
+  s << "camera       " << model.camera.width << " x " << model.camera.height << ", f "
+    << model.camera.f << ", cx " << model.camera.cx << ", cy " << model.camera.cy << ", baseline "
+    << 1000 * model.camera.baseline_m << " mm (rectified)\n";
+  s << "views        " << model.views.size() << "  (" << model.observations.size()
+    << " stored observations)\n";
+  const Eigen::Vector3d size_m = model.bbox_max_in_object - model.bbox_min_in_object;
+  s << "bbox         " << 1000 * size_m.x() << " x " << 1000 * size_m.y() << " x "
+    << 1000 * size_m.z() << " mm  (min " << MmText(model.bbox_min_in_object) << ", max "
+    << MmText(model.bbox_max_in_object) << ")\n";
+  s << "grasps       " << model.grasps.size() << "\n";
+  for (const Grasp& g : model.grasps) {
+    s << "  " << g.name << ": position " << MmText(g.position_in_object) << ", approach "
+      << AxisText(g.approach_in_object) << ", closing " << AxisText(g.closing_in_object)
+      << ", opening " << 1000 * g.opening_width_m << " mm, approach distance "
+      << 1000 * g.approach_distance_m << " mm, quality ";
+    if (g.quality < 0) {
+      s << "not scored\n";
+    } else {
+      s << std::setprecision(2) << g.quality << std::setprecision(1) << "\n";
+    }
+  }
+  s << "statistics   " << (model.statistics.empty() ? "none" : model.statistics.dump()) << "\n";
+  s << "provenance   aerograsp " << (model.tool_version.empty() ? "?" : model.tool_version)
+    << ", capture " << (model.capture_path.empty() ? "?" : model.capture_path) << ", created "
+    << (model.created_utc.empty() ? "?" : model.created_utc) << "\n";
+  context.Print(s.str());
+  context.EmitJson(summary);
+  return 0;
+}
+
+}  // namespace
 
 void RegisterInfoCommand(CLI::App& app, RunFunction* run) {
-  app.add_subcommand("info", "(not yet implemented)")->callback([run] {
-    *run = [](CommandContext&) -> int { throw Error("info is not implemented yet"); };
-  });
+  auto path = std::make_shared<std::string>();
+  CLI::App* sub = app.add_subcommand(
+      "info", "Summarise a model file: points, descriptors, features, views, grasps, provenance");
+  sub->add_option("MODEL", *path, "Model file (.agm)")->required();
+  sub->fallthrough();  // `aerograsp info MODEL --json` as well as `aerograsp --json info MODEL`.
+  sub->callback(
+      [path, run] { *run = [path](CommandContext& context) { return RunInfo(*path, context); }; });
 }
 
 }  // namespace aerograsp

@@ -820,9 +820,9 @@ void ExportModelColmap(const Model& model, const std::string& dir) {
     }
     const bool full = d[4] != 0 || d[5] != 0 || d[6] != 0 || d[7] != 0;
     cameras << (c + 1) << (full ? " FULL_OPENCV " : " OPENCV ") << cam.width << " " << cam.height
-            << " " << FormatNumber(cam.fx, 17) << " " << FormatNumber(cam.fy, 17) << " "
-            << FormatNumber(cam.cx + 0.5, 17) << " " << FormatNumber(cam.cy + 0.5, 17);
-    for (int k = 0; k < (full ? 8 : 4); ++k) cameras << " " << FormatNumber(d[k], 17);
+            << " " << FormatNumber(cam.fx, 15) << " " << FormatNumber(cam.fy, 15) << " "
+            << FormatNumber(cam.cx + 0.5, 15) << " " << FormatNumber(cam.cy + 0.5, 15);
+    for (int k = 0; k < (full ? 8 : 4); ++k) cameras << " " << FormatNumber(d[k], 15);
     cameras << "\n";
   }
 
@@ -914,10 +914,10 @@ void ExportModelColmap(const Model& model, const std::string& dir) {
       name = std::string(c == 0 ? "left/" : "right/") +
              (view.name.empty() ? std::to_string(v) : view.name);
     }
-    images << (img + 1) << " " << FormatNumber(q.w(), 17) << " " << FormatNumber(q.x(), 17) << " "
-           << FormatNumber(q.y(), 17) << " " << FormatNumber(q.z(), 17) << " "
-           << FormatNumber(T(0, 3), 17) << " " << FormatNumber(T(1, 3), 17) << " "
-           << FormatNumber(T(2, 3), 17) << " " << (c + 1) << " " << name << "\n";
+    images << (img + 1) << " " << FormatNumber(q.w(), 15) << " " << FormatNumber(q.x(), 15) << " "
+           << FormatNumber(q.y(), 15) << " " << FormatNumber(q.z(), 15) << " "
+           << FormatNumber(T(0, 3), 15) << " " << FormatNumber(T(1, 3), 15) << " "
+           << FormatNumber(T(2, 3), 15) << " " << (c + 1) << " " << name << "\n";
     bool first = true;
     for (size_t i : image_obs[img]) {
       images << (first ? "" : " ") << FormatNumber(original[i].x + 0.5) << " "
