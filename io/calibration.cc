@@ -22,7 +22,8 @@ void ValidateCamera(const CameraIntrinsics& c, const std::string& which, const s
     s << where << "focal length (fx=" << c.fx << ", fy=" << c.fy << ") must be positive";
     throw Error(s.str());
   }
-  if (!(std::isfinite(c.cx) && std::isfinite(c.cy))) throw Error(where + "principal point is not finite");
+  if (!(std::isfinite(c.cx) && std::isfinite(c.cy)))
+    throw Error(where + "principal point is not finite");
   for (double d : c.distortion) {
     if (!std::isfinite(d)) throw Error(where + "distortion coefficient is not finite");
   }
@@ -33,7 +34,8 @@ void ValidateCamera(const CameraIntrinsics& c, const std::string& which, const s
 cv::Mat CameraIntrinsics::DistortionMat() const {
   const int n = std::max<int>(4, static_cast<int>(distortion.size()));
   cv::Mat d = cv::Mat::zeros(1, n, CV_64F);
-  for (size_t i = 0; i < distortion.size(); ++i) d.at<double>(0, static_cast<int>(i)) = distortion[i];
+  for (size_t i = 0; i < distortion.size(); ++i)
+    d.at<double>(0, static_cast<int>(i)) = distortion[i];
   return d;
 }
 
@@ -61,7 +63,8 @@ void WriteCalibrationYaml(const StereoCalibration& c, const std::string& path) {
   fs << "D2" << c.right.DistortionMat();
   fs << "R" << cv::Mat(c.right_from_left_R);
   fs << "T" << cv::Mat(c.right_from_left_t);
-  fs << "T_unit" << "m";
+  fs << "T_unit"
+     << "m";
   const std::string text = fs.releaseAndGetString();
   WriteFileAtomic(path, text);
 }
