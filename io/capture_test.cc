@@ -360,6 +360,23 @@ TEST(Capture, ReadsZedConfWithFolders) {
   ExpectError([&] { Capture::Open(other.str()); }, {"SN1010.conf", "640x480"});
 }
 
+TEST(Capture, ReadsZedConfWithSideBySideFrames) {
+  REQUIRE_SHARED_DATA("calibration/zed_conf");
+  TempDir dir;
+  fs::create_directories(dir.path() / "frames");
+  fs::copy_file(SharedData() / "calibration/zed_conf/zed-cam-sn-1010.conf",
+                dir.path() / "SN1010.conf");
+  cv::Mat sbs;
+  cv::hconcat(Level(1280, 720, 0, 0), Level(1280, 720, 0, 1), sbs);
+  cv::imwrite((dir.path() / "frames" / "000000.png").string(), sbs);
+  const auto capture = Capture::Open(dir.str());
+  EXPECT_EQ(capture->format(), "side-by-side+zed-conf");
+  EXPECT_EQ(capture->calibration().left.width, 1280);
+  EXPECT_DOUBLE_EQ(capture->calibration().left.fx, 700.819);  // [LEFT_CAM_HD]
+  const StereoFrame f = capture->Read(0);
+  EXPECT_EQ(f.right.at<uint8_t>(0, 0), 105);
+}
+
 TEST(Capture, ReadsTheRealEurocFolder) {
   REQUIRE_SHARED_DATA("euroc_v1_01_micro");
   const auto capture = Capture::Open((SharedData() / "euroc_v1_01_micro").string());
