@@ -74,14 +74,16 @@ void RegisterExportCommand(CLI::App& app, RunFunction* run) {
   auto cmd = std::make_shared<ExportCommand>();
   CLI::App* sub = app.add_subcommand(
       "export", "Export a model as binary PLY, JSON or a COLMAP text model of its modeling frames");
-  sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required();
-  sub->add_option("--ply", cmd->ply_path, "Write the points with colours as binary PLY");
+  sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required()->type_name("FILE");
+  sub->add_option("--ply", cmd->ply_path, "Write the points with colours as binary PLY")
+      ->type_name("FILE");
   sub->add_option("--json", cmd->json_path,
                   "Write everything as JSON, descriptors base64 (the global --json summary flag "
-                  "goes before 'export')");
-  sub->add_option(
-      "--colmap", cmd->colmap_dir,
-      "Write cameras.txt, images.txt, points3D.txt (original cameras) into this folder");
+                  "goes before 'export')")
+      ->type_name("FILE");
+  sub->add_option("--colmap", cmd->colmap_dir,
+                  "Write cameras.txt, images.txt, points3D.txt (original cameras) into this folder")
+      ->type_name("DIR");
   sub->callback([cmd, run] {
     if (cmd->ply_path.empty() && cmd->json_path.empty() && cmd->colmap_dir.empty()) {
       throw CLI::ValidationError("export", "give at least one of --ply, --json, --colmap");

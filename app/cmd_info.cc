@@ -96,7 +96,7 @@ void RegisterInfoCommand(CLI::App& app, RunFunction* run) {
   auto path = std::make_shared<std::string>();
   CLI::App* sub = app.add_subcommand(
       "info", "Summarise a model file: points, descriptors, features, views, grasps, provenance");
-  sub->add_option("MODEL", *path, "Model file (.agm)")->required();
+  sub->add_option("MODEL", *path, "Model file (.agm)")->required()->type_name("FILE");
   sub->fallthrough();  // `aerograsp info MODEL --json` as well as `aerograsp --json info MODEL`.
   sub->callback(
       [path, run] { *run = [path](CommandContext& context) { return RunInfo(*path, context); }; });
