@@ -75,31 +75,22 @@ struct Texture {
   int height() const { return levels[0].rows; }
 };
 
-int WrapIndex(int i, int n, Wrap wrap) {
-  switch (wrap) {
-    case Wrap::kClamp:
-      return std::clamp(i, 0, n - 1);
-    case Wrap::kRepeat: {
-      const int m = i % n;
-      return m < 0 ? m + n : m;
-    }
-    case Wrap::kMirror: {
-      int m = i % (2 * n);
-      if (m < 0) m += 2 * n;
-      return m < n ? m : 2 * n - 1 - m;
-    }
-  }
-  return 0;
-}
-
-cv::Vec3f Bilinear(const cv::Mat& level, double u, double v, Wrap wrap) {
+// Bilinear sample of one level at (u, v) in [0, 1] (repeat: u, v in [0, 1) and indices wrap;
+// otherwise indices clamp at the border).
+cv::Vec3f Bilinear(const cv::Mat& level, double u, double v, bool repeat) {
   const double x = u * level.cols - 0.5, y = v * level.rows - 0.5;
   const double xf = std::floor(x), yf = std::floor(y);
   const float ax = static_cast<float>(x - xf), ay = static_cast<float>(y - yf);
-  const int x0 = WrapIndex(static_cast<int>(xf), level.cols, wrap);
-  const int x1 = WrapIndex(static_cast<int>(xf) + 1, level.cols, wrap);
-  const int y0 = WrapIndex(static_cast<int>(yf), level.rows, wrap);
-  const int y1 = WrapIndex(static_cast<int>(yf) + 1, level.rows, wrap);
+  int x0 = static_cast<int>(xf), y0 = static_cast<int>(yf), x1 = x0 + 1, y1 = y0 + 1;
+  const int w = level.cols, h = level.rows;
+  if (repeat) {
+    if (x0 < 0) x0 += w;
+    if (x1 >= w) x1 -= w;
+    if (y0 < 0) y0 += h;
+    if (y1 >= h) y1 -= h;
+  }
+  x0 = std::clamp(x0, 0, w - 1), x1 = std::clamp(x1, 0, w - 1);
+  y0 = std::clamp(y0, 0, h - 1), y1 = std::clamp(y1, 0, h - 1);
   const cv::Vec3f* r0 = level.ptr<cv::Vec3f>(y0);
   const cv::Vec3f* r1 = level.ptr<cv::Vec3f>(y1);
   const cv::Vec3f top = r0[x0] * (1 - ax) + r0[x1] * ax;
@@ -107,14 +98,34 @@ cv::Vec3f Bilinear(const cv::Mat& level, double u, double v, Wrap wrap) {
   return top * (1 - ay) + bottom * ay;
 }
 
+// Brings a texture coordinate into [0, 1] for the wrap mode (mirror: reflected every period, so
+// clamping the indices at the border then gives the mirrored texel).
+double WrapCoordinate(double u, Wrap wrap) {
+  switch (wrap) {
+    case Wrap::kClamp:
+      return std::clamp(u, 0.0, 1.0);
+    case Wrap::kRepeat:
+      return u - std::floor(u);
+    case Wrap::kMirror: {
+      const double m = u - 2.0 * std::floor(0.5 * u);
+      return m > 1.0 ? 2.0 - m : m;
+    }
+  }
+  return u;
+}
+
 // Trilinear sample; `lod` is log2 of the footprint in level-0 texels.
 cv::Vec3f SampleTexture(const Texture& t, double u, double v, double lod, Wrap wrap) {
+  u = WrapCoordinate(u, wrap);
+  v = WrapCoordinate(v, wrap);
+  const bool repeat = wrap == Wrap::kRepeat;
   const int last = static_cast<int>(t.levels.size()) - 1;
-  if (!(lod > 0)) return Bilinear(t.levels[0], u, v, wrap);
-  if (lod >= last) return Bilinear(t.levels[last], u, v, wrap);
+  if (!(lod > 0)) return Bilinear(t.levels[0], u, v, repeat);
+  if (lod >= last) return Bilinear(t.levels[last], u, v, repeat);
   const int l0 = static_cast<int>(lod);
   const float a = static_cast<float>(lod - l0);
-  return Bilinear(t.levels[l0], u, v, wrap) * (1 - a) + Bilinear(t.levels[l0 + 1], u, v, wrap) * a;
+  return Bilinear(t.levels[l0], u, v, repeat) * (1 - a) +
+         Bilinear(t.levels[l0 + 1], u, v, repeat) * a;
 }
 
 // Which photograph, which part of it, how it is tinted and stretched.
@@ -629,11 +640,12 @@ cv::Point2d Distort(const CameraIntrinsics& c, double x, double y) {
 
 // The inverse of Distort(): the normalised coordinates of pixel (u, v), by Newton's method on
 // the distortion polynomial (converges to machine precision in a few steps for lens-like models).
-cv::Point2d Undistort(const CameraIntrinsics& c, double u, double v) {
+// `guess` (normalised coordinates) starts the iteration, e.g. the neighbouring pixel's result.
+cv::Point2d Undistort(const CameraIntrinsics& c, double u, double v, const cv::Point2d* guess) {
   const double k1 = c.distortion[0], k2 = c.distortion[1], p1 = c.distortion[2],
                p2 = c.distortion[3], k3 = c.distortion[4];
   const double xd = (u - c.cx) / c.fx, yd = (v - c.cy) / c.fy;
-  double x = xd, y = yd;
+  double x = guess ? guess->x : xd, y = guess ? guess->y : yd;
   for (int it = 0; it < 12; ++it) {
     const double r2 = x * x + y * y;
     const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
@@ -714,7 +726,9 @@ View SynthRenderer::Impl::MakeView(const SynthFrameTruth& f, int cam, bool with_
     b.box_from_object = box_from_object.linear();
     b.origin_in_box = box_from_object * v.centre;
     b.half = 0.5 * box.size_m;
-    for (int i = 0; i < 6; ++i) b.textures[i] = per_face ? box.texture + i : box.texture;
+    for (int i = 0; i < 6; ++i) {
+      b.textures[i] = per_face && box.texture >= 0 ? box.texture + i : box.texture;
+    }
     b.tiled_faces = !per_face;
     b.label = label;
     b.rect = ProjectedRect(BoxEdgePoints(box.object_from_box, box.size_m), cam_from_object, cam);
@@ -937,9 +951,13 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     std::vector<double> row_max(h, 0.0);
     cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
       for (int y = range.start; y < range.end; ++y) {
+        std::vector<cv::Point2d> previous(n);
         for (int x = 0; x < w; ++x) {
           for (int k = 0; k < n; ++k) {
-            const cv::Point2d p = Undistort(intr, x + offsets[k].x, y + offsets[k].y);
+            const cv::Point2d guess = previous[k] + cv::Point2d(1.0 / intr.fx, 0);
+            const cv::Point2d p =
+                Undistort(intr, x + offsets[k].x, y + offsets[k].y, x > 0 ? &guess : nullptr);
+            previous[k] = p;
             float* out = &impl_->rays[cam][2 * ((static_cast<size_t>(y) * w + x) * n + k)];
             out[0] = static_cast<float>(p.x);
             out[1] = static_cast<float>(p.y);
