@@ -2,8 +2,9 @@
 //
 // `.agm` files are a 24-byte header (magic, `format_version`, CRC-32, payload size) followed by
 // one CBOR (RFC 8949) map, self-describing; points, indices and descriptors are packed
-// little-endian binary blobs. Readers accept every older version. Saving is atomic (temp file + rename). Loading checks magic, version, sizes and counts
-// before allocating and rejects truncated or corrupt files with an Error naming the file.
+// little-endian binary blobs. Readers accept every older version. Saving is atomic (temp file +
+// rename). Loading checks magic, version, sizes and counts before allocating and rejects truncated
+// or corrupt files with an Error naming the file.
 #pragma once
 
 #include <cstddef>
