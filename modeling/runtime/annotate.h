@@ -1,0 +1,27 @@
+// Drawing a detection as the paper's Figure 6 shows it, for `aerograsp detect --annotate`.
+//
+// On the rectified left image: every candidate feature of the search window as a thin white
+// circle, the features assigned to the object (the final inliers) as thick green circles, the
+// search window as a green rectangle, and, when found, the object's axes (x red, y green, z blue,
+// drawn at the object origin) and each grasp (its approach axis as a line to the grasp point,
+// the gripper's closing axis as a bar of its opening width) plus a one-line caption.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "io/model.h"
+#include "io/rectify.h"
+#include "modeling/runtime/detector.h"
+
+namespace aerograsp {
+
+struct AnnotateOptions {
+  double axis_length_m = 0.05;  // Length of the drawn object axes, m.
+};
+
+// Draws `detection` of `model` onto `image` (the rectified left image, grey or BGR; converted to
+// BGR in place).
+void DrawDetection(const Detection& detection, const Model& model, const RectifiedStereo& rectified,
+                   cv::Mat* image, const AnnotateOptions& options = AnnotateOptions());
+
+}  // namespace aerograsp

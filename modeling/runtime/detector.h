@@ -1,0 +1,180 @@
+// The online detector (paper §3.3, Algorithm 2): finds modelled objects in stereo frames and
+// reports their metric pose and the pose of their grasps in the camera and arm frames.
+//
+// Per frame and model:
+//   1. rectify the pair (once per frame, shared by every model),
+//   2. compute the model's feature type in both rectified images inside the model's search
+//      window and keep the stereo-consistent pairs (ComputeStereoFeatures, the modeling filter);
+//      models of the same feature type and window share this work,
+//   3. match the kept left descriptors to the model's descriptors (brute force or FLANN — LSH for
+//      binary, k-d trees for float descriptors) with Lowe's ratio test against the best
+//      descriptor of another model point,
+//   4. PnP RANSAC (cv::solvePnPRansac, classic or USAC) in the rectified left camera,
+//   5. the stereo check: a RANSAC inlier is kept only when its stereo-triangulated point agrees
+//      with the posed model point in 3D (tolerance grows with the depth's disparity
+//      uncertainty); random matches on clutter pass the reprojection test by chance far more
+//      often than this check, which is what rejects false detections,
+//   6. Gauss-Newton refinement (Huber-weighted) of the pose on the reprojection error in BOTH
+//      rectified images, then the inliers are collected again from every match and the pose
+//      refined once more,
+//   7. found when the final inliers reach `min_inliers`; the next search window is then the
+//      projected model bounding box plus a margin that grows with the image motion (optionally
+//      shifted by the predicted motion); when the object is lost the window widens back to the
+//      whole frame.
+//
+// Frames: `left_rect` is the rectified left camera (RectifiedStereo), `camera` the calibration's
+// UNRECTIFIED left camera: camera_from_object = LeftFromLeftRect() * left_rect_from_object. The
+// arm frame is described in modeling/runtime/arm.h.
+//
+// A Detector is stateful (the windows) and not thread-safe; use one per camera stream.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "io/calibration.h"
+#include "io/model.h"
+#include "io/rectify.h"
+#include "modeling/runtime/arm.h"
+#include "modeling/runtime/stereo_features.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+struct StereoFrame;
+
+struct DetectorOptions {
+  // Lowe ratio for scene-to-model matching (best / best of another model point).
+  double match_ratio = 0.85;
+  // Matcher: auto (brute force for binary descriptors, FLANN for float) | brute | flann.
+  std::string matcher = "auto";
+  // Most keypoints per image; 0 = the model's feature configuration.
+  int max_features = 0;
+  // PnP RANSAC: largest reprojection error of an inlier, px.
+  double pnp_reprojection_px = 3.0;
+  // PnP RANSAC: confidence.
+  double pnp_confidence = 0.999;
+  // PnP RANSAC: most iterations.
+  int pnp_iterations = 500;
+  // PnP method: iterative | epnp | p3p | ap3p | sqpnp | usac_default | usac_parallel | usac_fast |
+  // usac_accurate | usac_prosac | usac_magsac.
+  std::string pnp_method = "epnp";
+  // Fewest final inliers (reprojection and stereo checks) for a detection.
+  int min_inliers = 8;
+  // Fewest RANSAC inliers that must also agree in 3D with their stereo points (fraction).
+  double min_agreement_ratio = 0.5;
+  // 3D-3D agreement: fixed part of the tolerance, m.
+  double agreement_m = 0.01;
+  // 3D-3D agreement: disparity uncertainty converted to depth at each point's distance, px.
+  double agreement_disparity_px = 1.0;
+  // Refine the pose on both rectified images.
+  bool refine = true;
+  // Moving search window (Algorithm 2); off = always the whole frame.
+  bool moving_window = true;
+  // Window margin around the projected model box: fixed part, px.
+  double window_margin_px = 24;
+  // Window margin: fraction of the projected box's larger side.
+  double window_margin_ratio = 0.15;
+  // Window margin: multiple of the last inter-frame image motion of the object, px per px.
+  double window_motion_gain = 1.5;
+  // Shift the window by the last inter-frame motion (constant-velocity prediction).
+  bool predict_motion = true;
+  // Smallest window side, px.
+  int window_min_px = 96;
+  // When the windowed search fails, search the whole frame in the same frame (instead of from
+  // the next frame on, as Algorithm 2 does).
+  bool retry_full_frame = true;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
+struct DetectionTimings {
+  double features_ms = 0;  // Detection + description in both images.
+  double stereo_ms = 0;    // Stereo matching and filtering.
+  double matching_ms = 0;  // Scene-to-model matching.
+  double pnp_ms = 0;       // RANSAC, stereo check, refinement.
+  double total_ms = 0;     // This model's share of the frame (features shared are counted once).
+};
+
+struct GraspDetection {
+  std::string name;
+  Eigen::Matrix4d camera_from_grasp = Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d arm_from_grasp = Eigen::Matrix4d::Identity();
+  ArmSolution arm;  // Inverse kinematics of the grasp position (arm_from_grasp translation).
+};
+
+// The result of one model in one frame.
+struct Detection {
+  std::string model;  // Model::name.
+  bool found = false;
+  int candidates = 0;                // Left keypoints detected in the window.
+  int stereo_features = 0;           // Stereo-consistent pairs.
+  int matches = 0;                   // Matches to the model after the ratio test.
+  int ransac_inliers = 0;            // PnP RANSAC inliers (reprojection only).
+  int inliers = 0;                   // Final inliers (reprojection in both images + 3D agreement).
+  double reprojection_error_px = 0;  // Mean left-image reprojection error of the final inliers.
+  // Poses (valid when found): the unrectified left camera and the rectified left camera.
+  Eigen::Matrix4d camera_from_object = Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d left_rect_from_object = Eigen::Matrix4d::Identity();
+  cv::Rect window;  // Search window used in this frame (rectified left pixels).
+  DetectionTimings time;
+  std::vector<GraspDetection> grasps;  // Every grasp of the model (when found).
+  // For drawing (rectified left pixels): all candidates, the stereo-consistent features and the
+  // final inliers.
+  std::vector<cv::Point2f> candidate_px;
+  std::vector<float> candidate_size;
+  std::vector<cv::Point2f> stereo_px;
+  std::vector<cv::Point2f> inlier_px;
+};
+
+struct FrameDetections {
+  std::string frame;
+  double rectify_ms = 0;
+  double total_ms = 0;
+  std::vector<Detection> detections;  // One per model, in the detector's model order.
+};
+
+class Detector {
+ public:
+  // Throws Error when a model has no points/descriptors, an unknown feature type, when the
+  // options fail Check(), or the calibration is invalid.
+  Detector(std::vector<Model> models, const StereoCalibration& calibration,
+           const DetectorOptions& options = DetectorOptions(),
+           const StereoMatchOptions& stereo_options = StereoMatchOptions(),
+           const ArmOptions& arm_options = ArmOptions());
+  ~Detector();
+  Detector(const Detector&) = delete;
+  Detector& operator=(const Detector&) = delete;
+
+  // Processes one stereo frame as stored (CV_8UC1 or CV_8UC3, the calibration's size).
+  FrameDetections Process(const StereoFrame& frame);
+  FrameDetections Process(const std::string& name, const cv::Mat& left, const cv::Mat& right);
+  // The same on an already rectified grey pair.
+  FrameDetections ProcessRectified(const std::string& name, const cv::Mat& left_rect_gray,
+                                   const cv::Mat& right_rect_gray);
+  // Forgets the search windows and motion (the next frame is searched in full).
+  void Reset();
+
+  const RectifiedStereo& rectified() const;
+  const std::vector<Model>& models() const;
+  const DetectorOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Row-major nested list [[r00, r01, r02, t0], ...] of a 4x4 transform.
+nlohmann::json MatrixToJson(const Eigen::Matrix4d& m);
+// One line of `aerograsp detect --output`: frame, model, found, inliers, T_camera_object (null
+// when not found), reprojection_error_px, window [x, y, w, h], time_ms, grasps (T_camera_grasp,
+// T_arm_grasp, joints_deg, reachable, reason).
+nlohmann::json DetectionToJson(const Detection& detection, const std::string& frame);
+
+}  // namespace aerograsp

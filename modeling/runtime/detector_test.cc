@@ -1,0 +1,179 @@
+#include "modeling/runtime/detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <numeric>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+#include "io/capture.h"
+#include "io/error.h"
+#include "io/options.h"
+#include "modeling/runtime/annotate.h"
+#include "modeling/runtime/test_model_fixture.h"
+#include "modeling/synth/synth.h"
+
+namespace aerograsp {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+struct FrameOutcome {
+  SynthFrameTruth truth;
+  Detection detection;
+  double distance_m = 0;      // Camera to object centre.
+  double centre_error_m = 0;  // Valid when found.
+  double rotation_error_deg = 0;
+};
+
+// Model built once per feature type for the whole test binary.
+const Model& TruthModel(const std::string& type, const std::string& object = "box") {
+  static std::map<std::string, Model> models;
+  const std::string key = type + "/" + object;
+  auto it = models.find(key);
+  if (it == models.end()) {
+    TruthModelOptions o;
+    o.feature_type = type;
+    o.object = object;
+    it = models.emplace(key, BuildTruthModel(o)).first;
+  }
+  return it->second;
+}
+
+std::vector<FrameOutcome> RenderAndDetect(const SynthOptions& so, const std::vector<Model>& models,
+                                          const DetectorOptions& options = DetectorOptions()) {
+  SynthRenderer renderer(so);
+  Detector detector(models, renderer.calibration(), options);
+  const Eigen::Vector3d centre = renderer.object().Centre();
+  std::vector<FrameOutcome> out;
+  for (size_t i = 0; i < renderer.size(); ++i) {
+    const SynthStereoImages images = renderer.RenderFrame(i);
+    const FrameDetections fd = detector.Process(renderer.frame(i).name, images.left, images.right);
+    FrameOutcome o;
+    o.truth = renderer.frame(i);
+    o.detection = fd.detections.at(0);
+    const Eigen::Matrix4d truth = o.truth.left_from_object.matrix();
+    const Eigen::Vector3d c_true = truth.block<3, 3>(0, 0) * centre + truth.block<3, 1>(0, 3);
+    o.distance_m = c_true.norm();
+    if (o.detection.found) {
+      const Eigen::Matrix4d& est = o.detection.camera_from_object;
+      const Eigen::Vector3d c_est = est.block<3, 3>(0, 0) * centre + est.block<3, 1>(0, 3);
+      o.centre_error_m = (c_est - c_true).norm();
+      const Eigen::Matrix3d dR = est.block<3, 3>(0, 0).transpose() * truth.block<3, 3>(0, 0);
+      o.rotation_error_deg = Eigen::AngleAxisd(dR).angle() * kRadToDeg;
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct Summary {
+  int unoccluded = 0, unoccluded_found = 0, occluded = 0, occluded_found = 0, absent = 0,
+      absent_found = 0;
+  std::vector<double> centre_mm, rotation_deg;
+};
+
+Summary Summarise(const std::vector<FrameOutcome>& outcomes) {
+  Summary s;
+  for (const FrameOutcome& o : outcomes) {
+    if (!o.truth.object_present) {
+      ++s.absent;
+      s.absent_found += o.detection.found;
+      continue;
+    }
+    if (o.distance_m < 0.3 - 0.02 || o.distance_m > 1.0 + 0.02) continue;
+    if (o.truth.occluded) {
+      ++s.occluded;
+      s.occluded_found += o.detection.found;
+    } else {
+      ++s.unoccluded;
+      s.unoccluded_found += o.detection.found;
+    }
+    if (o.detection.found) {
+      s.centre_mm.push_back(1000 * o.centre_error_m);
+      s.rotation_deg.push_back(o.rotation_error_deg);
+    }
+  }
+  return s;
+}
+
+void ExpectAccuracy(const Summary& s, const std::string& what) {
+  ASSERT_GT(s.unoccluded, 0);
+  const double max_centre = *std::max_element(s.centre_mm.begin(), s.centre_mm.end());
+  const double max_rot = *std::max_element(s.rotation_deg.begin(), s.rotation_deg.end());
+  std::printf(
+      "%s: unoccluded %d/%d found, occluded %d/%d, absent %d/%d false detections; "
+      "centre error median %.2f mm max %.2f mm; rotation median %.3f deg max %.3f deg\n",
+      what.c_str(), s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found,
+      s.absent, Median(s.centre_mm), max_centre, Median(s.rotation_deg), max_rot);
+  EXPECT_GE(s.unoccluded_found, 0.98 * s.unoccluded) << what;
+  if (s.occluded > 0) EXPECT_GE(s.occluded_found, 0.90 * s.occluded) << what;
+  EXPECT_EQ(s.absent_found, 0) << what;
+  EXPECT_LT(Median(s.centre_mm), 3.0) << what;
+  EXPECT_LT(Median(s.rotation_deg), 1.0) << what;
+  EXPECT_LT(max_centre, 20.0) << what;
+  EXPECT_LT(max_rot, 5.0) << what;
+}
+
+SynthOptions Random(int frames, int seed) {
+  SynthOptions so;
+  so.kind = "random";
+  so.frames = frames;
+  so.width = 640;
+  so.height = 480;
+  so.seed = seed;
+  return so;
+}
+
+TEST(Detector, RandomCaptureOrbAccuracy) {
+  const Model& model = TruthModel("orb+orb");
+  ASSERT_GT(model.num_points(), 200u);
+  const auto outcomes = RenderAndDetect(Random(60, 5), {model});
+  ExpectAccuracy(Summarise(outcomes), "orb random 640x480");
+}
+
+TEST(Detector, ApproachWindowKeepsTheObjectOnceFound) {
+  SynthOptions so;
+  so.kind = "approach";
+  so.frames = 40;
+  so.width = 640;
+  so.height = 480;
+  so.seed = 9;
+  const auto outcomes = RenderAndDetect(so, {TruthModel("orb+orb")});
+  size_t first = outcomes.size();
+  for (size_t i = 0; i < outcomes.size(); ++i) {
+    if (outcomes[i].detection.found) {
+      first = i;
+      break;
+    }
+  }
+  ASSERT_LT(first, 3u) << "the object is not found at the start of the approach";
+  int windowed = 0;
+  double worst_mm = 0;
+  for (size_t i = first; i < outcomes.size(); ++i) {
+    const Detection& d = outcomes[i].detection;
+    EXPECT_TRUE(d.found) << "lost at frame " << i;
+    if (i > first) {
+      // After a detection the search covers only part of the image.
+      EXPECT_LT(d.window.area(), 640 * 480) << "frame " << i;
+      windowed += d.window.area() < 640 * 480;
+    }
+    worst_mm = std::max(worst_mm, 1000 * outcomes[i].centre_error_m);
+  }
+  std::printf("approach: found from frame %zu on, %d windowed frames, worst centre error %.2f mm\n",
+              first, windowed, worst_mm);
+  EXPECT_LT(worst_mm, 20.0);
+}
+
+}  // namespace
+}  // namespace aerograsp

@@ -1,0 +1,123 @@
+#include "modeling/runtime/test_model_fixture.h"
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <tuple>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+#include "io/rectify.h"
+#include "modeling/features/features.h"
+#include "modeling/runtime/stereo_features.h"
+#include "modeling/synth/synth.h"
+
+namespace aerograsp {
+
+Model BuildTruthModel(const TruthModelOptions& o) {
+  SynthOptions so;
+  so.kind = "model";
+  so.object = o.object;
+  so.frames = o.frames;
+  so.width = o.width;
+  so.height = o.height;
+  so.seed = o.seed;
+  std::vector<std::unique_ptr<SynthRenderer>> renderers;
+  for (const auto& [radius, elevation] : o.orbits) {
+    so.orbit_radius_m = radius;
+    so.elevation_deg = elevation;
+    renderers.push_back(std::make_unique<SynthRenderer>(so));
+    ++so.seed;
+  }
+  const SynthRenderer& first = *renderers.front();
+  const RectifiedStereo rect = RectifiedStereo::Compute(first.calibration());
+  Eigen::Matrix4d left_from_left_rect;
+  const cv::Matx44d lr = rect.LeftFromLeftRect();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) left_from_left_rect(r, c) = lr(r, c);
+  }
+  FeatureOptions fo;
+  fo.type = o.feature_type;
+  fo.max_features = o.max_features;
+  FeatureExtractor extractor(fo);
+  StereoMatchOptions stereo;
+
+  Model model;
+  model.name = "truth-" + o.object;
+  model.features = fo.ToConfig();
+  model.camera = {rect.width, rect.height, rect.f, rect.cx, rect.cy, rect.baseline_m};
+  std::vector<Eigen::Vector3d> sums;
+  std::vector<int> counts;
+  std::map<std::tuple<int, int, int>, std::vector<int>> grid;
+  const double cell = o.merge_radius_m;
+  std::vector<cv::Mat> rows;
+  for (const auto& orbit : renderers) {
+    const SynthRenderer& renderer = *orbit;
+    for (size_t i = 0; i < renderer.size(); ++i) {
+      const SynthStereoImages images = renderer.RenderFrame(i);
+      cv::Mat lg, rg, lr_img, rr_img;
+      cv::cvtColor(images.left, lg, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(images.right, rg, cv::COLOR_BGR2GRAY);
+      rect.Rectify(lg, rg, &lr_img, &rr_img);
+      const StereoFeatures f = ComputeStereoFeatures(lr_img, rr_img, rect, extractor, stereo);
+      const Eigen::Matrix4d object_from_left_rect =
+          renderer.frame(i).left_from_object.inverse().matrix() * left_from_left_rect;
+      for (size_t k = 0; k < f.size_pairs(); ++k) {
+        const Eigen::Vector3d p = object_from_left_rect.block<3, 3>(0, 0) * f.point_in_cam[k] +
+                                  object_from_left_rect.block<3, 1>(0, 3);
+        if (DistanceToObjectSurface(renderer.object(), p) > o.max_surface_distance_m) continue;
+        const auto key = std::make_tuple(static_cast<int>(std::floor(p.x() / cell)),
+                                         static_cast<int>(std::floor(p.y() / cell)),
+                                         static_cast<int>(std::floor(p.z() / cell)));
+        int found = -1;
+        for (int dx = -1; dx <= 1 && found < 0; ++dx) {
+          for (int dy = -1; dy <= 1 && found < 0; ++dy) {
+            for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+              auto it =
+                  grid.find({std::get<0>(key) + dx, std::get<1>(key) + dy, std::get<2>(key) + dz});
+              if (it == grid.end()) continue;
+              for (int id : it->second) {
+                if ((sums[id] / counts[id] - p).norm() < o.merge_radius_m) {
+                  found = id;
+                  break;
+                }
+              }
+            }
+          }
+        }
+        if (found < 0) {
+          found = static_cast<int>(sums.size());
+          sums.push_back(Eigen::Vector3d::Zero());
+          counts.push_back(0);
+          grid[key].push_back(found);
+        }
+        sums[found] += p;
+        counts[found] += 1;
+        rows.push_back(f.descriptors.row(static_cast<int>(k)));
+        model.descriptor_point.push_back(static_cast<uint32_t>(found));
+      }
+    }
+  }
+  cv::vconcat(rows, model.descriptors);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (size_t i = 0; i < sums.size(); ++i) {
+    const Eigen::Vector3d p = sums[i] / counts[i];
+    model.points_in_object.push_back(p.cast<float>());
+    model.colors.push_back({200, 200, 200});
+    model.observation_counts.push_back(static_cast<uint32_t>(counts[i]));
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  model.bbox_min_in_object = lo;
+  model.bbox_max_in_object = hi;
+  Grasp top;
+  top.name = "top";
+  top.position_in_object = Eigen::Vector3d(0, 0, first.object().Height());
+  top.approach_in_object = Eigen::Vector3d(0, 0, -1);
+  top.closing_in_object = Eigen::Vector3d(0, 1, 0);
+  model.grasps.push_back(top);
+  return model;
+}
+
+}  // namespace aerograsp
