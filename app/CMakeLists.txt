@@ -7,12 +7,14 @@ add_executable(aerograsp
   cmd_synth.cc
   cmd_info.cc
   cmd_export.cc
+  cmd_build.cc
+  build_summary.cc
   cmd_detect.cc
   cmd_bench.cc
   bench_detect.cc
   bench_pnp.cc
 )
-target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_synth CLI11::CLI11)
+target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_synth CLI11::CLI11)
 target_include_directories(aerograsp PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(aerograsp PRIVATE ${AEROGRASP_WARNINGS})
 install(TARGETS aerograsp RUNTIME DESTINATION bin)

@@ -51,6 +51,8 @@ void RegisterSynthCommand(CLI::App& app, RunFunction* run);
 void RegisterInfoCommand(CLI::App& app, RunFunction* run);
 void RegisterExportCommand(CLI::App& app, RunFunction* run);
 void RegisterDetectCommand(CLI::App& app, RunFunction* run);
+void RegisterBuildCommand(CLI::App& app, RunFunction* run);
+void RegisterBatchCommand(CLI::App& app, RunFunction* run);
 void RegisterBenchCommand(CLI::App& app, RunFunction* run);
 
 }  // namespace aerograsp

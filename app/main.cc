@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
       RegisterSynthCommand,
       RegisterInfoCommand,
       RegisterExportCommand,
+      RegisterBuildCommand,
+      RegisterBatchCommand,
       RegisterDetectCommand,
       RegisterBenchCommand,
   };

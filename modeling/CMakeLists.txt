@@ -11,8 +11,12 @@ aerograsp_add_library(NAME aerograsp_modeling
   SRCS
     build.cc
     bundle_adjustment.cc
+    colmap_backend.cc
     geometry.cc
     segmentation.cc
     tracks.cc
   PUBLIC_LINK aerograsp_runtime Ceres::ceres
 )
+
+aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc
+  LINK aerograsp_modeling aerograsp_synth)

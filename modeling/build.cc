@@ -118,8 +118,9 @@ bool BuildOptions::Check(std::string* error) const {
   };
   if (frame_step < 1) return fail("build.frame_step must be at least 1");
   if (max_descriptors_per_point < 1) return fail("build.max_descriptors_per_point must be >= 1");
+  if (backend != "ceres" && backend != "colmap") return fail("build.backend must be ceres or colmap");
   return features.Check(error) && stereo.Check(error) && tracks.Check(error) && ba.Check(error) &&
-         segment.Check(error);
+         segment.Check(error) && colmap.Check(error);
 }
 
 void BuildOptions::Register(OptionRegistry* r) {
@@ -127,17 +128,23 @@ void BuildOptions::Register(OptionRegistry* r) {
   r->Add("build.min_stable_features", &min_stable_features,
          "Fewest stable stereo features (all frames) to model an object")
       .Min(0);
+  r->Add("build.max_point_error_px", &max_point_error_px,
+         "Drop points whose mean reprojection error exceeds this after adjustment, px")
+      .Range(0.05, 100);
   r->Add("build.max_descriptors_per_point", &max_descriptors_per_point,
          "Most descriptors kept per model point")
       .Range(1, 16);
   r->Add("build.num_threads", &num_threads, "Threads for per-frame work (0 = all cores)").Range(0, 256);
   r->Add("build.keep_observations", &keep_observations, "Keep 2D observations in the model");
   r->Add("build.name", &name, "Object name (default: the capture folder's name)");
+  r->AddChoice("build.backend", &backend, {"ceres", "colmap"},
+               "Triangulation and bundle adjustment: in-process Ceres or the colmap program");
   features.Register(r);
   stereo.Register(r);
   tracks.Register(r);
   ba.Register(r);
   segment.Register(r);
+  colmap.Register(r);
 }
 
 BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Progress* progress) {
@@ -302,15 +309,22 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   problem.baseline_m = rect.baseline_m;
   problem.cam_from_world = cam_from_world;
   std::vector<std::vector<std::pair<int, Eigen::Vector3d>>> stereo_points(frames.size());
+  // Keypoints found at a coarser scale are localised less precisely: their observations are
+  // weighted by the finest keypoint size of the capture over their own.
+  std::vector<float> sizes;
+  for (const auto& fr : frames) sizes.insert(sizes.end(), fr.stereo.size.begin(), fr.stereo.size.end());
+  std::nth_element(sizes.begin(), sizes.begin() + sizes.size() / 20, sizes.end());
+  const double size_ref = std::max(1.0f, sizes[sizes.size() / 20]);
   for (size_t t = 0; t < tracks.size(); ++t) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const auto& [f, k] : tracks[t].observations) {
       const StereoFeatures& s = frames[static_cast<size_t>(f)].stereo;
       sum += cam_from_world[static_cast<size_t>(f)].inverse() * s.point_in_cam[static_cast<size_t>(k)];
+      const double sigma = std::max(1.0, s.size[static_cast<size_t>(k)] / size_ref);
       problem.observations.push_back({f, static_cast<int>(t), 0, s.left_px[static_cast<size_t>(k)].x,
-                                      s.left_px[static_cast<size_t>(k)].y});
+                                      s.left_px[static_cast<size_t>(k)].y, sigma});
       problem.observations.push_back({f, static_cast<int>(t), 1, s.right_px[static_cast<size_t>(k)].x,
-                                      s.right_px[static_cast<size_t>(k)].y});
+                                      s.right_px[static_cast<size_t>(k)].y, sigma});
       stereo_points[static_cast<size_t>(f)].emplace_back(static_cast<int>(t),
                                                          s.point_in_cam[static_cast<size_t>(k)]);
     }
@@ -329,7 +343,13 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
     for (auto& p : problem.point_in_world) p *= normalisation;
     for (auto& T : problem.cam_from_world) T.translation() *= normalisation;
   }
-  const BundleReport ba = AdjustBundle(&problem, options.ba, progress);
+  nlohmann::json backend_report = nlohmann::json::object();
+  const BundleReport ba =
+      options.backend == "colmap"
+          ? AdjustWithColmap(capture, rect, frames, tracks, indices, options.colmap, &problem,
+                             &backend_report, progress)
+          : AdjustBundle(&problem, options.ba, progress);
+  summary["backend"] = {{"name", options.backend}, {"report", backend_report}};
   StereoScaleFit fit = FitScaleToStereo(problem, stereo_points);
   if (left_only) {
     for (auto& p : problem.point_in_world) p *= fit.scale;
@@ -351,11 +371,26 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
 
   // Points still seen in k frames after outlier removal.
   std::vector<std::vector<int>> point_frames(tracks.size());
+  std::vector<double> point_err(tracks.size(), 0);
+  std::vector<int> point_nobs(tracks.size(), 0);
   for (const auto& o : problem.observations) {
     if (!o.active) continue;
+    point_err[static_cast<size_t>(o.point)] += problem.Error(o);
+    ++point_nobs[static_cast<size_t>(o.point)];
+  }
+  int dropped_for_error = 0;
+  for (size_t t = 0; t < tracks.size(); ++t) {
+    if (point_nobs[t] && point_err[t] / point_nobs[t] > options.max_point_error_px) {
+      point_nobs[t] = 0;
+      ++dropped_for_error;
+    }
+  }
+  for (const auto& o : problem.observations) {
+    if (!o.active || point_nobs[static_cast<size_t>(o.point)] == 0) continue;
     auto& pf = point_frames[static_cast<size_t>(o.point)];
     if (std::find(pf.begin(), pf.end(), o.frame) == pf.end()) pf.push_back(o.frame);
   }
+  summary["bundle_adjustment"]["points_dropped_for_error"] = dropped_for_error;
   std::vector<int> good_points;
   std::vector<Eigen::Vector3d> good_xyz;
   for (size_t t = 0; t < tracks.size(); ++t) {

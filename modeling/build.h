@@ -18,6 +18,7 @@
 #include "io/capture.h"
 #include "io/model.h"
 #include "modeling/bundle_adjustment.h"
+#include "modeling/colmap_backend.h"
 #include "modeling/features/features.h"
 #include "modeling/runtime/stereo_features.h"
 #include "modeling/segmentation.h"
@@ -33,6 +34,9 @@ struct BuildOptions {
   int frame_step = 1;
   // Fewest stable stereo features (all frames) for an object to be modelled.
   int min_stable_features = 300;
+  // Points whose mean reprojection error exceeds this are
+  // dropped after the adjustment, px.
+  double max_point_error_px = 0.8;
   // Most descriptors kept per model point (views that differ a lot keep more).
   int max_descriptors_per_point = 3;
   // Threads for per-frame work (0 = all cores).
@@ -41,12 +45,15 @@ struct BuildOptions {
   bool keep_observations = true;
   // Object name (default: the capture folder's name).
   std::string name;
+  // Triangulation and bundle adjustment: "ceres" (in-process) or "colmap" (the colmap program).
+  std::string backend = "ceres";
 
   FeatureOptions features;
   StereoMatchOptions stereo;
   TrackOptions tracks;
   BundleOptions ba;
   SegmentOptions segment;
+  ColmapOptions colmap;
 
   bool Check(std::string* error) const;
   // Registers this struct's fields and every stage's ("build.", "features.", "stereo.", ...).

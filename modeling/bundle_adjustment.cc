@@ -14,8 +14,8 @@ namespace aerograsp {
 namespace {
 
 struct ReprojectionCost {
-  ReprojectionCost(double x, double y, double f, double cx, double cy, double shift)
-      : x(x), y(y), f(f), cx(cx), cy(cy), shift(shift) {}
+  ReprojectionCost(double x, double y, double f, double cx, double cy, double shift, double sigma)
+      : x(x), y(y), f(f), cx(cx), cy(cy), shift(shift), w(1.0 / sigma) {}
 
   template <typename T>
   bool operator()(const T* cam, const T* point, T* residual) const {
@@ -29,12 +29,12 @@ struct ReprojectionCost {
       residual[1] = T(1e3);
       return true;
     }
-    residual[0] = T(f) * p[0] / p[2] + T(cx) - T(x);
-    residual[1] = T(f) * p[1] / p[2] + T(cy) - T(y);
+    residual[0] = T(w) * (T(f) * p[0] / p[2] + T(cx) - T(x));
+    residual[1] = T(w) * (T(f) * p[1] / p[2] + T(cy) - T(y));
     return true;
   }
 
-  double x, y, f, cx, cy, shift;
+  double x, y, f, cx, cy, shift, w;
 };
 
 class CancelCallback : public ceres::IterationCallback {
@@ -131,7 +131,7 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, 
     for (const auto& o : problem->observations) {
       if (!o.active) continue;
       auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(new ReprojectionCost(
-          o.x, o.y, problem->f, problem->cx, problem->cy, o.camera == 1 ? problem->baseline_m : 0));
+          o.x, o.y, problem->f, problem->cx, problem->cy, o.camera == 1 ? problem->baseline_m : 0, o.sigma));
       ceres_problem.AddResidualBlock(cost, loss, poses[static_cast<size_t>(o.frame)].data(),
                                      problem->point_in_world[static_cast<size_t>(o.point)].data());
       used_frame[static_cast<size_t>(o.frame)] = 1;
@@ -164,7 +164,7 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, 
     for (size_t k = 0; k < poses.size(); ++k) problem->cam_from_world[k] = UnpackPose(poses[k].data());
     if (pass == 0) {
       for (auto& o : problem->observations) {
-        if (o.active && problem->Error(o) > options.max_reproj_px) {
+        if (o.active && problem->WeightedError(o) > options.max_reproj_px) {
           o.active = false;
           ++report.removed_observations;
         }

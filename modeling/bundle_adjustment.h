@@ -46,12 +46,15 @@ struct BundleProblem {
     int point = 0;
     int camera = 0;  // 0 = left, 1 = right.
     double x = 0, y = 0;
+    double sigma = 1;    // Expected localisation error, px (grows with the keypoint's scale).
     bool active = true;  // False once rejected as an outlier.
   };
   std::vector<Observation> observations;
 
   // Reprojection error of one observation, px.
   double Error(const Observation& o) const;
+  // The same divided by the observation's sigma (what the adjustment minimises).
+  double WeightedError(const Observation& o) const { return Error(o) / o.sigma; }
   // RMS over active observations, px.
   double RmsError() const;
 };

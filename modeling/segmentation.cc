@@ -182,8 +182,14 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
       if (nrm.dot(up) < 0) nrm = -nrm;
       if (nrm.dot(up) < std::cos(25.0 * M_PI / 180.0)) continue;
       const double d = nrm.dot(a);
-      int count = 0;
-      for (const auto& p : pts) count += std::abs(nrm.dot(p) - d) < o.plane_threshold_m ? 1 : 0;
+      int count = 0, below = 0;
+      for (const auto& p : pts) {
+        const double h = nrm.dot(p) - d;
+        count += std::abs(h) < o.plane_threshold_m ? 1 : 0;
+        below += h < -3 * o.plane_threshold_m ? 1 : 0;
+      }
+      // A support plane has (almost) everything above it; this rejects the object's own top.
+      if (below > static_cast<int>(0.03 * static_cast<double>(n))) continue;
       if (count > best) {
         best = count;
         best_n = nrm;
@@ -249,15 +255,26 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
     out.num_kept = static_cast<int>(footprint.size());
     return out;
   }
-  if (!out.plane_found) {
-    std::sort(heights.begin(), heights.end());
-    plane_d = heights[heights.size() / 100];
-  }
+  // Robust extremes: a few stray points must not move the base or the footprint's centre.
+  auto percentile = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+  };
+  if (!out.plane_found) plane_d = percentile(heights, 0.003);
   const cv::RotatedRect rect = cv::minAreaRect(footprint);
   double angle = rect.angle * M_PI / 180.0;
   if (rect.size.height > rect.size.width) angle += M_PI / 2;
   const Eigen::Vector3d x_axis = std::cos(angle) * ex + std::sin(angle) * ey;
-  const Eigen::Vector3d origin = rect.center.x * ex + rect.center.y * ey + plane_d * up;
+  const Eigen::Vector3d y_axis = up.cross(x_axis);
+  std::vector<double> xs, ys;
+  for (size_t i = 0; i < n; ++i) {
+    if (!out.keep[i]) continue;
+    xs.push_back(x_axis.dot(pts[i]));
+    ys.push_back(y_axis.dot(pts[i]));
+  }
+  const double cx = 0.5 * (percentile(xs, 0.01) + percentile(xs, 0.99));
+  const double cy = 0.5 * (percentile(ys, 0.01) + percentile(ys, 0.99));
+  const Eigen::Vector3d origin = cx * x_axis + cy * y_axis + plane_d * up;
   Eigen::Matrix3d world_R_object;
   world_R_object.col(0) = x_axis;
   world_R_object.col(1) = up.cross(x_axis);

@@ -8,7 +8,30 @@
 #include "io/options.h"
 #include "io/progress.h"
 
+#include <opencv2/imgproc.hpp>
+
 namespace aerograsp {
+namespace {
+
+// Sub-pixel corner refinement; a keypoint that moves more than a pixel keeps its position.
+void RefineSubpixel(const cv::Mat& gray, std::vector<cv::KeyPoint>* kps) {
+  if (kps->empty()) return;
+  std::vector<cv::Point2f> pts;
+  for (const auto& k : *kps) pts.push_back(k.pt);
+  const std::vector<cv::Point2f> before = pts;
+  cv::cornerSubPix(gray, pts, cv::Size(3, 3), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.01));
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const cv::Point2f d = pts[i] - before[i];
+    if (d.dot(d) <= 1.0f) (*kps)[i].pt = pts[i];
+  }
+}
+
+bool IntegerDetector(const std::string& name) {
+  return name == "fast" || name == "orb" || name == "gftt" || name == "brisk";
+}
+
+}  // namespace
 
 bool StereoMatchOptions::Check(std::string* error) const {
   auto fail = [&](const std::string& m) {
@@ -34,6 +57,8 @@ void StereoMatchOptions::Register(OptionRegistry* r) {
   r->Add("stereo.max_l2", &max_l2, "Largest L2 distance of unit-normalised float descriptors")
       .Range(0.01, 2.0);
   r->Add("stereo.mutual", &mutual, "Keep only mutual best left/right matches");
+  r->Add("stereo.subpixel", &subpixel,
+         "Refine integer keypoint positions (FAST/ORB/GFTT/BRISK) to sub-pixel");
 }
 
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type) {
@@ -145,6 +170,10 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
   }
   extractor.Extract(left, roi, &lk, &ldesc);
   extractor.Extract(right, right_roi, &rk, &rdesc);
+  if (o.subpixel && IntegerDetector(extractor.options().detector())) {
+    RefineSubpixel(left, &lk);
+    RefineSubpixel(right, &rk);
+  }
   if (timings) timings->features_ms = clock.ElapsedMs();
   clock.Restart();
   StereoFeatures out = MatchStereo(lk, ldesc, rk, rdesc, rect, o, extractor.norm_type());

@@ -34,6 +34,9 @@ struct StereoMatchOptions {
   double max_l2 = 0.7;
   // Keep only mutual best matches.
   bool mutual = true;
+  // Refine keypoints of detectors without sub-pixel positions (FAST, ORB, GFTT, BRISK) with
+  // cv::cornerSubPix before matching.
+  bool subpixel = true;
 
   bool Check(std::string* error) const;
   void Register(OptionRegistry* registry);
@@ -41,13 +44,13 @@ struct StereoMatchOptions {
 
 // The stable features of one frame. All vectors have one entry per kept stereo pair.
 struct StereoFeatures {
-  std::vector<cv::Point2f> left_px;   // Rectified left pixel.
-  std::vector<cv::Point2f> right_px;  // Rectified right pixel.
-  std::vector<float> size;            // Keypoint size (left).
+  std::vector<cv::Point2f> left_px;           // Rectified left pixel.
+  std::vector<cv::Point2f> right_px;          // Rectified right pixel.
+  std::vector<float> size;                    // Keypoint size (left).
   std::vector<Eigen::Vector3d> point_in_cam;  // Triangulated, rectified left camera frame.
-  cv::Mat descriptors;                // Left descriptors, one row per pair.
-  cv::Mat right_descriptors;          // Right descriptors, one row per pair.
-  int num_left = 0;                   // Keypoints detected in each image before the filter.
+  cv::Mat descriptors;                        // Left descriptors, one row per pair.
+  cv::Mat right_descriptors;                  // Right descriptors, one row per pair.
+  int num_left = 0;                           // Keypoints detected in each image before the filter.
   int num_right = 0;
   std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints (for drawing candidates).
 

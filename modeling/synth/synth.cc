@@ -135,6 +135,7 @@ struct TextureSpec {
   cv::Vec3f tint;         // BGR multipliers (grey photographs become coloured).
   double aspect;          // Width / height of the surface it covers (0: keep the crop's).
   bool rotate90;
+  double contrast = 1.0;  // Blend towards the mean colour (1: unchanged).
 };
 
 const char* const kAstronaut = "scikit-image_astronaut.png";
@@ -164,7 +165,7 @@ std::vector<TextureSpec> TextureSpecs(const SynthObject& box) {
   s[3] = {kBrick, 0.0, 0.0, 1.0, 0.44, {0.55f, 0.65f, 0.95f}, sx / sz, false};  // -y side
   s[4] = {kAstronaut, 0.0, 0.0, 1.0, 0.62, none, sx / sy, false};               // top
   s[5] = {kBrick, 0.0, 0.5, 1.0, 1.0, none, sx / sy, false};                    // bottom
-  s[6] = {kGravel, 0.0, 0.0, 1.0, 1.0, {0.8f, 0.85f, 0.9f}, 1.0, false};        // floor tile
+  s[6] = {kGravel, 0.0, 0.0, 1.0, 1.0, {0.8f, 0.85f, 0.9f}, 1.0, false, 0.55};  // floor tile
   s[7] = {kBrick, 0.0, 0.45, 1.0, 1.0, {0.95f, 0.7f, 0.5f}, 0, true};           // distractors
   s[8] = {kGrass, 0.3, 0.5, 1.0, 1.0, {0.4f, 0.9f, 0.95f}, 0, false};
   s[9] = {kGravel, 0.3, 0.5, 1.0, 1.0, {0.9f, 0.5f, 0.8f}, 0, false};
@@ -224,6 +225,10 @@ Texture LoadTexture(const TextureSpec& spec, const SynthOptions& options) {
   cv::Mat level;
   part.convertTo(level, CV_32FC3, 1.0 / 255.0);
   cv::multiply(level, cv::Scalar(spec.tint[0], spec.tint[1], spec.tint[2]), level);
+  if (spec.contrast != 1.0) {
+    const cv::Scalar mean = cv::mean(level);
+    level = level * spec.contrast + mean * (1.0 - spec.contrast);
+  }
   t.levels.push_back(level);
   while (level.cols > 1 || level.rows > 1) {
     cv::Mat next;
@@ -545,7 +550,7 @@ struct SynthRenderer::Impl {
   cv::Vec3f sky{0.85f, 0.78f, 0.72f};
   cv::Vec3f white{0.86f, 0.86f, 0.84f};
   cv::Vec3f can_top{0.68f, 0.70f, 0.72f};
-  double floor_tile_m = 0.4;
+  double floor_tile_m = 0.8;
   std::array<cv::Vec3d, 2> gains{cv::Vec3d(1, 1, 1), cv::Vec3d(1.02, 1.01, 0.99)};
 
   const SynthRenderer* owner = nullptr;

@@ -597,6 +597,15 @@ TEST(SynthTest, WritesTheCaptureLayoutAtomically) {
     EXPECT_TRUE(fs::is_regular_file(out / "right" / name)) << name;
     EXPECT_EQ(f["T_left_from_object"].size(), 4u);
   }
+  // The capture reader pairs the images by name and reads the calibration we wrote.
+  const std::unique_ptr<Capture> capture = Capture::Open(out.string());
+  ASSERT_EQ(capture->size(), 5u);
+  for (size_t i = 0; i < capture->size(); ++i)
+    EXPECT_EQ(capture->frame_name(i), gt["frames"][i]["name"]);
+  const StereoFrame frame = capture->Read(2);
+  EXPECT_EQ(frame.left.cols, 160);
+  EXPECT_EQ(frame.right.rows, 96);
+  EXPECT_NEAR(capture->calibration().BaselineM(), truth.BaselineM(), 1e-9);
   // Same options, same bytes.
   RenderSynthCapture(o, again.string(), false, nullptr);
   for (const char* file : {"calibration.yaml", "gt.json", "left/000003.jpg", "right/000004.jpg"}) {

@@ -1,0 +1,157 @@
+// `aerograsp build CAPTURE -o MODEL` and `aerograsp batch CAPTURE... -o DIR -j N`.
+#include <atomic>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "app/build_summary.h"
+#include "app/cli_options.h"
+#include "app/command.h"
+#include "io/error.h"
+#include "io/model_io.h"
+#include "modeling/build.h"
+
+namespace aerograsp {
+namespace {
+
+struct BuildCommand {
+  std::string capture;
+  std::string output;
+  std::string features;
+  std::string ba;
+  std::string backend;
+  CaptureOptions capture_options;
+  BuildOptions options;
+  OptionRegistry registry;
+  std::unique_ptr<CliOptions> cli;
+};
+
+// Shortcut flags (--features, --ba) are applied on top of the registry values.
+void ApplyShortcuts(BuildCommand* c) {
+  c->cli->Apply();
+  if (!c->features.empty()) {
+    OptionRegistry::SetFromText(*c->registry.Find("features.type"), c->features);
+  }
+  if (!c->ba.empty()) OptionRegistry::SetFromText(*c->registry.Find("ba.mode"), c->ba);
+  if (!c->backend.empty()) {
+    OptionRegistry::SetFromText(*c->registry.Find("build.backend"), c->backend);
+  }
+  std::string error;
+  if (!c->options.Check(&error) || !c->capture_options.Check(&error)) throw Error(error);
+}
+
+void AddShortcuts(CLI::App* sub, BuildCommand* c) {
+  sub->add_option("--features", c->features,
+                  "Feature type DETECTOR+DESCRIPTOR (shortcut for --features.type)");
+  sub->add_option("--ba", c->ba, "Bundle adjustment mode: stereo | left-only (shortcut for --ba.mode)");
+  sub->add_option("--backend", c->backend,
+                  "Triangulation and adjustment: ceres | colmap (shortcut for --build.backend)");
+}
+
+}  // namespace
+
+void RegisterBuildCommand(CLI::App& app, RunFunction* run) {
+  auto c = std::make_shared<BuildCommand>();
+  CLI::App* sub = app.add_subcommand("build", "Build a metric feature model from a stereo capture");
+  sub->add_option("capture", c->capture, "Capture folder")->required();
+  sub->add_option("-o,--output", c->output, "Model file to write (.agm)")->required();
+  AddShortcuts(sub, c.get());
+  c->capture_options.Register(&c->registry);
+  c->options.Register(&c->registry);
+  c->cli = std::make_unique<CliOptions>(sub, &c->registry);
+  sub->callback([c, run] {
+    ApplyShortcuts(c.get());
+    *run = [c](CommandContext& ctx) -> int {
+      auto capture = Capture::Open(c->capture, c->capture_options);
+      for (const auto& w : capture->warnings()) ctx.Warn(w);
+      BuildResult result = BuildModel(*capture, c->options, ctx.progress());
+      WriteModel(result.model, c->output);
+      result.summary["model_file"] = c->output;
+      ctx.Print("\nbuilt " + c->output + " from " + c->capture + " (" + c->options.features.type + ")\n" +
+                FormatBuildSummary(result.summary));
+      ctx.EmitJson(result.summary);
+      return 0;
+    };
+  });
+}
+
+void RegisterBatchCommand(CLI::App& app, RunFunction* run) {
+  struct Batch {
+    std::vector<std::string> captures;
+    std::string output_dir;
+    int jobs = 1;
+    BuildCommand build;
+  };
+  auto c = std::make_shared<Batch>();
+  CLI::App* sub = app.add_subcommand(
+      "batch", "Build one model per capture; keeps going when a capture fails");
+  sub->add_option("captures", c->captures, "Capture folders")->required();
+  sub->add_option("-o,--output-dir", c->output_dir, "Folder for the models (NAME.agm)")->required();
+  sub->add_option("-j,--jobs", c->jobs, "Captures built at once")->check(CLI::Range(1, 64));
+  AddShortcuts(sub, &c->build);
+  c->build.capture_options.Register(&c->build.registry);
+  c->build.options.Register(&c->build.registry);
+  c->build.cli = std::make_unique<CliOptions>(sub, &c->build.registry);
+  sub->callback([c, run] {
+    ApplyShortcuts(&c->build);
+    *run = [c](CommandContext& ctx) -> int {
+      std::filesystem::create_directories(c->output_dir);
+      struct Row {
+        std::string capture, model, status;
+        nlohmann::json summary;
+      };
+      std::vector<Row> rows(c->captures.size());
+      std::atomic<size_t> next{0};
+      std::mutex mutex;
+      BuildOptions options = c->build.options;
+      if (options.num_threads == 0 && c->jobs > 1) options.num_threads = 1;
+      auto worker = [&] {
+        for (size_t i; (i = next.fetch_add(1)) < c->captures.size();) {
+          Row& row = rows[i];
+          row.capture = c->captures[i];
+          row.model = (std::filesystem::path(c->output_dir) /
+                       (std::filesystem::path(row.capture).filename().string() + ".agm"))
+                          .string();
+          try {
+            auto capture = Capture::Open(row.capture, c->build.capture_options);
+            BuildResult r = BuildModel(*capture, options, nullptr);
+            WriteModel(r.model, row.model);
+            row.status = "ok";
+            row.summary = r.summary;
+          } catch (const std::exception& e) {
+            row.status = std::string("failed: ") + e.what();
+          }
+          std::lock_guard<std::mutex> lock(mutex);
+          ctx.progress()->Message("[" + std::to_string(i + 1) + "/" +
+                                  std::to_string(c->captures.size()) + "] " + row.capture + ": " +
+                                  row.status);
+        }
+      };
+      std::vector<std::thread> pool;
+      for (int t = 1; t < c->jobs; ++t) pool.emplace_back(worker);
+      worker();
+      for (auto& t : pool) t.join();
+      int failed = 0;
+      std::string table = "\n| capture | status | points | rms px | time s |\n|---|---|---|---|---|\n";
+      nlohmann::json out = nlohmann::json::array();
+      for (const Row& r : rows) {
+        const bool ok = r.status == "ok";
+        failed += ok ? 0 : 1;
+        char buf[512];
+        std::snprintf(buf, sizeof(buf), "| %s | %s | %s | %s | %s |\n", r.capture.c_str(),
+                      ok ? "ok" : r.status.c_str(),
+                      ok ? std::to_string(r.summary["points"].get<int>()).c_str() : "-",
+                      ok ? std::to_string(r.summary["bundle_adjustment"]["rms_after_px"].get<double>()).substr(0, 5).c_str() : "-",
+                      ok ? std::to_string(r.summary["time_s"]["total"].get<double>()).substr(0, 5).c_str() : "-");
+        table += buf;
+        out.push_back({{"capture", r.capture}, {"model", ok ? r.model : ""}, {"status", r.status},
+                       {"summary", r.summary}});
+      }
+      ctx.Print(table);
+      ctx.EmitJson(out);
+      return failed ? 1 : 0;
+    };
+  });
+}
+
+}  // namespace aerograsp
