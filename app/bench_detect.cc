@@ -1,11 +1,160 @@
+// `aerograsp bench detect MODEL... CAPTURE`: per-stage time and frames per second of the online
+// detector, whole frame and with the moving window, against the floor (feature extraction alone in
+// both full images), as a Markdown table.
+#include <algorithm>
+#include <iomanip>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/cli_options.h"
 #include "app/command.h"
+#include "io/capture.h"
 #include "io/error.h"
+#include "io/model_io.h"
+#include "io/options.h"
+#include "io/progress.h"
+#include "modeling/runtime/detector.h"
 
 namespace aerograsp {
+namespace {
+
+struct BenchDetectState {
+  std::vector<std::string> inputs;
+  int frames = 0;
+  int repeats = 1;
+  CaptureOptions capture;
+  DetectorOptions detector;
+  StereoMatchOptions stereo;
+  OptionRegistry registry;
+  std::unique_ptr<CliOptions> cli;
+};
+
+struct Row {
+  std::string mode;
+  double rectify = 0, features = 0, stereo = 0, matching = 0, pnp = 0, total = 0;
+  int found = 0, frames = 0;
+};
+
+int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
+  s.cli->Apply();
+  if (s.cli->wrote_config()) return 0;
+  std::string error;
+  if (!s.detector.Check(&error) || !s.stereo.Check(&error)) throw Error(error);
+  const std::string capture_path = s.inputs.back();
+  std::vector<Model> models;
+  for (size_t i = 0; i + 1 < s.inputs.size(); ++i) models.push_back(ReadModel(s.inputs[i]));
+  const auto capture = Capture::Open(capture_path, s.capture);
+  const size_t n = s.frames > 0 ? std::min<size_t>(s.frames, capture->size()) : capture->size();
+  std::vector<StereoFrame> frames;
+  for (size_t i = 0; i < n; ++i) frames.push_back(capture->Read(i));
+  if (frames.empty()) throw Error("bench detect: the capture " + capture_path + " has no frames");
+
+  // Floor: the first model's features in both full rectified images, nothing else.
+  FeatureOptions fo = FeatureOptions::FromConfig(models[0].features);
+  if (s.detector.max_features > 0) fo.max_features = s.detector.max_features;
+  const FeatureExtractor extractor(fo);
+  const RectifiedStereo rect = RectifiedStereo::Compute(capture->calibration());
+  double floor_ms = 0;
+  for (int r = 0; r < s.repeats; ++r) {
+    for (const StereoFrame& f : frames) {
+      cv::Mat lg, rg, lr, rr;
+      lg = f.left;
+      rg = f.right;
+      if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
+      if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
+      rect.Rectify(lg, rg, &lr, &rr);
+      std::vector<cv::KeyPoint> kp;
+      cv::Mat desc;
+      Stopwatch clock;
+      extractor.Extract(lr, cv::Rect(), &kp, &desc);
+      extractor.Extract(rr, cv::Rect(), &kp, &desc);
+      floor_ms += clock.ElapsedMs();
+    }
+  }
+  floor_ms /= frames.size() * s.repeats;
+
+  std::vector<Row> rows;
+  for (bool window : {false, true}) {
+    DetectorOptions o = s.detector;
+    o.moving_window = window;
+    Detector detector(models, capture->calibration(), o, s.stereo);
+    Row row;
+    row.mode = window ? "moving window" : "full frame";
+    for (int r = 0; r < s.repeats; ++r) {
+      detector.Reset();
+      for (const StereoFrame& f : frames) {
+        CheckCancelled(context.progress());
+        const FrameDetections fd = detector.Process(f);
+        row.rectify += fd.rectify_ms;
+        row.total += fd.total_ms;
+        for (const Detection& d : fd.detections) {
+          row.features += d.time.features_ms;
+          row.stereo += d.time.stereo_ms;
+          row.matching += d.time.matching_ms;
+          row.pnp += d.time.pnp_ms;
+          row.found += d.found;
+        }
+        ++row.frames;
+      }
+    }
+    for (double* v :
+         {&row.rectify, &row.features, &row.stereo, &row.matching, &row.pnp, &row.total}) {
+      *v /= row.frames;
+    }
+    rows.push_back(row);
+  }
+
+  std::ostringstream t;
+  t << std::fixed << std::setprecision(1);
+  t << "\n"
+    << fo.type << ", " << rect.width << "x" << rect.height << ", " << frames.size() << " frames x "
+    << s.repeats << ", " << models.size() << " model(s)\n\n";
+  t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
+       "fps | found | total / floor |\n";
+  t << "|---|---|---|---|---|---|---|---|---|---|\n";
+  t << "| floor (features only, both full images) | | " << floor_ms << " | | | | " << floor_ms
+    << " | " << 1000.0 / floor_ms << " | | 1.0 |\n";
+  nlohmann::json json = {{"feature_type", fo.type}, {"width", rect.width},
+                         {"height", rect.height},   {"frames", frames.size()},
+                         {"floor_ms", floor_ms},    {"rows", nlohmann::json::array()}};
+  for (const Row& r : rows) {
+    t << "| " << r.mode << " | " << r.rectify << " | " << r.features << " | " << r.stereo << " | "
+      << r.matching << " | " << r.pnp << " | " << r.total << " | " << 1000.0 / r.total << " | "
+      << r.found << "/" << r.frames * models.size() << " | " << std::setprecision(2)
+      << r.total / floor_ms << std::setprecision(1) << " |\n";
+    json["rows"].push_back({{"mode", r.mode},
+                            {"rectify_ms", r.rectify},
+                            {"features_ms", r.features},
+                            {"stereo_ms", r.stereo},
+                            {"matching_ms", r.matching},
+                            {"pnp_ms", r.pnp},
+                            {"total_ms", r.total},
+                            {"fps", 1000.0 / r.total},
+                            {"found", r.found}});
+  }
+  context.Print(t.str());
+  context.EmitJson(json);
+  return 0;
+}
+
+}  // namespace
 
 void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run) {
-  bench.add_subcommand("detect", "(not yet implemented)")->callback([run] {
-    *run = [](CommandContext&) -> int { throw Error("bench detect is not implemented yet"); };
+  auto state = std::make_shared<BenchDetectState>();
+  CLI::App* cmd = bench.add_subcommand(
+      "detect", "Detector speed per stage, whole frame and moving window, against the floor");
+  cmd->add_option("inputs", state->inputs, "MODEL.agm... CAPTURE")->required()->expected(2, -1);
+  cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--repeats", state->repeats, "Passes over the frames")
+      ->check(CLI::PositiveNumber);
+  state->capture.Register(&state->registry);
+  state->detector.Register(&state->registry);
+  state->stereo.Register(&state->registry);
+  state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
+  cmd->callback([run, state] {
+    *run = [state](CommandContext& context) { return RunBenchDetect(*state, context); };
   });
 }
 
