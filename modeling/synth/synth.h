@@ -147,7 +147,7 @@ struct SynthFrameTruth {
   // Fraction of the object's left-image silhouette (what it covers when nothing else is in the
   // way) hidden by other scene parts (the occluder, rarely a distractor). 0 when absent.
   double occluded_fraction = 0;
-  int object_pixels = 0;  // Left-image pixels where the object is the visible surface.
+  int object_pixels = 0;  // Left-image pixels whose first ray sees the object.
   SynthBox occluder;      // Valid when `occluded`.
   double exposure = 1;    // Exposure factor of the frame.
 };
