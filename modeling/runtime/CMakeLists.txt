@@ -13,3 +13,12 @@ aerograsp_add_test(NAME runtime_detector_test
   SRCS detector_test.cc test_model_fixture.cc
   LINK aerograsp_runtime aerograsp_synth
   TIMEOUT 300)
+
+if(AEROGRASP_BUILD_TESTS)
+  # Test tool: writes the ground-truth model (install + consumer test, benchmarks).
+  add_executable(runtime_write_truth_model write_truth_model.cc test_model_fixture.cc)
+  target_link_libraries(runtime_write_truth_model PRIVATE aerograsp_runtime aerograsp_synth)
+  target_compile_options(runtime_write_truth_model PRIVATE ${AEROGRASP_WARNINGS})
+  set_target_properties(runtime_write_truth_model PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+endif()

@@ -1,0 +1,26 @@
+# ctest driver: install the runtime component of the build to a temporary prefix, build
+# samples/runtime_consumer against it and run it on a small rendered capture.
+# Variables: SOURCE_DIR, BINARY_DIR, WORK_DIR, AEROGRASP (the CLI), WRITE_MODEL (truth-model tool).
+file(REMOVE_RECURSE ${WORK_DIR})
+file(MAKE_DIRECTORY ${WORK_DIR})
+function(run)
+  execute_process(COMMAND ${ARGV} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGV}\n${out}\n${err}")
+  endif()
+  set(LAST_OUTPUT "${out}" PARENT_SCOPE)
+endfunction()
+run(${CMAKE_COMMAND} --install ${BINARY_DIR} --component runtime --prefix ${WORK_DIR}/prefix)
+if(EXISTS ${WORK_DIR}/prefix/include/aerograsp/modeling/synth)
+  message(FATAL_ERROR "the runtime package must not hold the renderer")
+endif()
+run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/samples/runtime_consumer -B ${WORK_DIR}/build -G Ninja
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix)
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/build)
+run(${WRITE_MODEL} ${WORK_DIR}/box.agm 640 480 8)
+run(${AEROGRASP} -q synth ${WORK_DIR}/approach --kind approach --frames 6 --size 640x480 --seed 4)
+run(${WORK_DIR}/build/runtime_consumer ${WORK_DIR}/box.agm ${WORK_DIR}/approach)
+message(STATUS "${LAST_OUTPUT}")
+if(NOT LAST_OUTPUT MATCHES "found=1")
+  message(FATAL_ERROR "the consumer found the object in no frame")
+endif()
