@@ -378,19 +378,11 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
     point_err[static_cast<size_t>(o.point)] += problem.Error(o);
     ++point_nobs[static_cast<size_t>(o.point)];
   }
-  int dropped_for_error = 0;
-  for (size_t t = 0; t < tracks.size(); ++t) {
-    if (point_nobs[t] && point_err[t] / point_nobs[t] > options.max_point_error_px) {
-      point_nobs[t] = 0;
-      ++dropped_for_error;
-    }
-  }
   for (const auto& o : problem.observations) {
-    if (!o.active || point_nobs[static_cast<size_t>(o.point)] == 0) continue;
+    if (!o.active) continue;
     auto& pf = point_frames[static_cast<size_t>(o.point)];
     if (std::find(pf.begin(), pf.end(), o.frame) == pf.end()) pf.push_back(o.frame);
   }
-  summary["bundle_adjustment"]["points_dropped_for_error"] = dropped_for_error;
   std::vector<int> good_points;
   std::vector<Eigen::Vector3d> good_xyz;
   for (size_t t = 0; t < tracks.size(); ++t) {
@@ -452,9 +444,17 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   }
   std::vector<double> view_err_sum(model.views.size(), 0);
   std::vector<int> view_err_n(model.views.size(), 0);
+  // Points with a large mean reprojection error help the segmentation and the object frame but
+  // are left out of the model.
+  int dropped_for_error = 0;
   for (size_t g = 0; g < good_points.size(); ++g) {
     if (!seg.keep[g]) continue;
     const int t = good_points[g];
+    if (point_err[static_cast<size_t>(t)] / std::max(1, point_nobs[static_cast<size_t>(t)]) >
+        options.max_point_error_px) {
+      ++dropped_for_error;
+      continue;
+    }
     const uint32_t id = static_cast<uint32_t>(model.points_in_object.size());
     model_index[static_cast<size_t>(t)] = static_cast<int>(id);
     model.points_in_object.push_back((seg.object_from_world * problem.point_in_world[static_cast<size_t>(t)]).cast<float>());
@@ -496,6 +496,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
     model.views[v].num_observations = view_err_n[v];
     model.views[v].mean_reprojection_error_px = view_err_n[v] ? view_err_sum[v] / view_err_n[v] : 0.0;
   }
+  summary["bundle_adjustment"]["points_dropped_for_error"] = dropped_for_error;
   model.bbox_min_in_object = seg.bbox_min_in_object;
   model.bbox_max_in_object = seg.bbox_max_in_object;
   OptionRegistry registry;

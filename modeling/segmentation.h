@@ -28,7 +28,7 @@ struct SegmentOptions {
   // Fewest points (fraction of all) on a plane for it to count as the support plane.
   double min_plane_fraction = 0.08;
   // Points closer than this are in one cluster, m.
-  double cluster_radius_m = 0.012;
+  double cluster_radius_m = 0.025;
   // Points farther than this fraction of the orbit radius from the orbit axis are background.
   double max_axis_distance_fraction = 0.6;
   // Hand-set crop box in the object frame, "xmin,ymin,zmin,xmax,ymax,zmax" in metres (empty = none).
