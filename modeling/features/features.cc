@@ -9,6 +9,11 @@
 
 #include "io/error.h"
 #include "io/options.h"
+#include "modeling/features/brief.h"
+#include "modeling/features/daisy.h"
+#ifdef AEROGRASP_WITH_SURF
+#include "modeling/features/surf.h"
+#endif
 
 namespace aerograsp {
 namespace {
@@ -59,6 +64,25 @@ void RegisterBuiltins(FactoryTable* t) {
   t->descriptors["sift"] = MakeSift;
   t->descriptors["akaze"] = MakeAkaze;
   t->descriptors["brisk"] = MakeBrisk;
+  // The project's own descriptors and SURF (modeling/features/{brief,daisy,surf}.h).
+  t->descriptors["brief"] = [](const FeatureOptions&) -> cv::Ptr<cv::Feature2D> {
+    return BriefDescriptor::create();
+  };
+  t->descriptors["daisy"] = [](const FeatureOptions&) -> cv::Ptr<cv::Feature2D> {
+    return DaisyDescriptor::create();
+  };
+#ifdef AEROGRASP_WITH_SURF
+  for (const bool upright : {false, true}) {
+    const FeatureFactory surf = [upright](const FeatureOptions& o) -> cv::Ptr<cv::Feature2D> {
+      SurfOptions so;
+      so.hessian_threshold = o.surf_hessian;
+      so.upright = upright;
+      return Surf::create(so);
+    };
+    t->detectors[upright ? "surf_upright" : "surf"] = surf;
+    t->descriptors[upright ? "surf_upright" : "surf"] = surf;
+  }
+#endif
 }
 
 FeatureFactory Lookup(const std::string& name, bool detector) {
@@ -112,12 +136,12 @@ bool FeatureOptions::Check(std::string* error) const {
     return false;
   };
   if (!Lookup(detector(), true)) {
-    return fail("features.type: unknown detector '" + detector() + "' (known: " +
-                JoinNames(DetectorNames()) + ")");
+    return fail("features.type: unknown detector '" + detector() +
+                "' (known: " + JoinNames(DetectorNames()) + ")");
   }
   if (!Lookup(descriptor(), false)) {
-    return fail("features.type: unknown descriptor '" + descriptor() + "' (known: " +
-                JoinNames(DescriptorNames()) + ")");
+    return fail("features.type: unknown descriptor '" + descriptor() +
+                "' (known: " + JoinNames(DescriptorNames()) + ")");
   }
   if (max_features < 10) return fail("features.max_features must be at least 10");
   if (grid_cells < 1) return fail("features.grid_cells must be at least 1");
@@ -133,7 +157,8 @@ void FeatureOptions::Register(OptionRegistry* r) {
   r->Add("features.max_features", &max_features, "Most keypoints kept per image").Min(10);
   r->Add("features.grid_cells", &grid_cells, "Grid columns for the spatially even selection")
       .Range(1, 64);
-  r->Add("features.fast_threshold", &fast_threshold, "FAST/ORB/BRISK corner threshold").Range(1, 255);
+  r->Add("features.fast_threshold", &fast_threshold, "FAST/ORB/BRISK corner threshold")
+      .Range(1, 255);
   r->Add("features.pyramid_levels", &pyramid_levels, "ORB/SURF pyramid levels").Range(1, 16);
   r->Add("features.pyramid_scale", &pyramid_scale, "ORB pyramid scale factor").Range(1.01, 2.0);
   r->Add("features.sift_contrast", &sift_contrast, "SIFT contrast threshold").Range(0.001, 0.5);
@@ -203,7 +228,8 @@ void SelectEvenly(std::vector<cv::KeyPoint>* keypoints, const cv::Size& size, in
                   int max_count) {
   if (static_cast<int>(keypoints->size()) <= max_count) return;
   const int cols = std::max(1, cells);
-  const int rows = std::max(1, static_cast<int>(std::lround(cols * double(size.height) / size.width)));
+  const int rows =
+      std::max(1, static_cast<int>(std::lround(cols * double(size.height) / size.width)));
   const double cw = double(size.width) / cols, ch = double(size.height) / rows;
   std::vector<int> order(keypoints->size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
