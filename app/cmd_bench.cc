@@ -6,12 +6,14 @@ namespace aerograsp {
 
 void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchPnpCommand(CLI::App& bench, RunFunction* run);
+void RegisterBenchBuildCommand(CLI::App& bench, RunFunction* run);
 
 void RegisterBenchCommand(CLI::App& app, RunFunction* run) {
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks, printed as Markdown tables");
   bench->require_subcommand(1);
   RegisterBenchDetectCommand(*bench, run);
   RegisterBenchPnpCommand(*bench, run);
+  RegisterBenchBuildCommand(*bench, run);
 }
 
 }  // namespace aerograsp
