@@ -13,6 +13,8 @@ namespace aerograsp {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Largest accepted offset of the quadratic fit, in sample steps.
+constexpr double kMaxOffset = 1.0;
 
 // Box sums over an int32 integral image (rows+1 x cols+1).
 class Integral {
@@ -134,7 +136,10 @@ bool Interpolate(const Layer* layers, int l, int i, int j, cv::Vec3d* offset) {
   const cv::Matx33d H(hxx, hxy, hxs, hxy, hyy, hys, hxs, hys, hss);
   cv::Vec3d x;
   if (!cv::solve(H, -g, x, cv::DECOMP_LU)) return false;
-  if (std::abs(x[0]) >= 0.5 || std::abs(x[1]) >= 0.5 || std::abs(x[2]) >= 0.5) return false;
+  if (std::abs(x[0]) >= kMaxOffset || std::abs(x[1]) >= kMaxOffset ||
+      std::abs(x[2]) >= kMaxOffset) {
+    return false;
+  }
   *offset = x;
   return true;
 }
@@ -181,14 +186,19 @@ float Orientation(const Integral& ii, const cv::KeyPoint& kp, double s) {
   ang.reserve(120);
   rx.reserve(120);
   ry.reserve(120);
-  const double inv = 1.0 / (2.0 * 2.0 * 2.0);  // Gaussian sigma 2 (in units of s).
+  // Gaussian sigma 2 (in units of s), tabulated by u^2 + v^2.
+  static const std::array<float, 36> weight = [] {
+    std::array<float, 36> w{};
+    for (int d2 = 0; d2 < 36; ++d2) w[d2] = static_cast<float>(std::exp(-d2 / 8.0));
+    return w;
+  }();
   for (int v = -6; v <= 6; ++v) {
     for (int u = -6; u <= 6; ++u) {
       if (u * u + v * v >= 36) continue;
       float dx, dy;
       ii.Haar(static_cast<int>(std::lround(kp.pt.x + u * s)),
               static_cast<int>(std::lround(kp.pt.y + v * s)), r, &dx, &dy);
-      const float w = static_cast<float>(std::exp(-(u * u + v * v) * inv));
+      const float w = weight[u * u + v * v];
       dx *= w;
       dy *= w;
       if (dx == 0 && dy == 0) continue;
@@ -226,7 +236,15 @@ void Describe(const Integral& ii, const cv::KeyPoint& kp, double s, bool upright
   const double a = upright ? 0.0 : kp.angle * kPi / 180.0;
   const double c = std::cos(a), sn = std::sin(a);
   const int r = std::max(1, static_cast<int>(std::lround(s)));  // Side 2s.
-  const double inv = 1.0 / (2.0 * 3.3 * 3.3);
+  // Gaussian sigma 3.3 (in units of s) at the 20 x 20 sample offsets.
+  static const std::array<double, 400> weight = [] {
+    std::array<double, 400> w{};
+    for (int k = 0; k < 400; ++k) {
+      const double u = k % 20 - 9.5, v = k / 20 - 9.5;
+      w[k] = std::exp(-(u * u + v * v) / (2.0 * 3.3 * 3.3));
+    }
+    return w;
+  }();
   std::fill(out, out + 64, 0.f);
   for (int sy = 0; sy < 20; ++sy) {
     const double v = sy - 9.5;
@@ -236,7 +254,7 @@ void Describe(const Integral& ii, const cv::KeyPoint& kp, double s, bool upright
       const double py = kp.pt.y + s * (u * sn + v * c);
       float dx, dy;
       ii.Haar(static_cast<int>(std::lround(px)), static_cast<int>(std::lround(py)), r, &dx, &dy);
-      const double w = std::exp(-(u * u + v * v) * inv);
+      const double w = weight[sy * 20 + sx];
       const float du = static_cast<float>(w * (dx * c + dy * sn));
       const float dv = static_cast<float>(w * (-dx * sn + dy * c));
       float* bin = out + 4 * ((sy / 5) * 4 + sx / 5);

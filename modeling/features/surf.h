@@ -12,13 +12,13 @@
 // and the blob response is det(H) = Dxx Dyy - (0.9 Dxy)^2 on intensities scaled to [0, 1],
 // multiplied by 1e6 so that `hessian_threshold` reads like the usual values (100 .. 1000).
 // Local maxima above the threshold in a 3x3x3 neighbourhood (x, y, layer) of the interior
-// layers are refined by fitting a 3-D quadratic (position and scale, sub-step), and rejected
-// when the fitted offset leaves the sample cell. The box size L corresponds to a Gaussian of
-// scale s = 1.2 L / 9; keypoints carry `size` = 2 s (the same measure as SIFT's keypoint size:
-// twice the blob's sigma; on a Gaussian blob of sigma g the box filters peak at s = 0.7 g, a
-// constant factor, so sizes stay proportional to the blob's), `response` = det(H), `octave` = o and
-// `class_id` = the sign of the Laplacian (+1 when trace(H) > 0, a dark blob on a brighter surround,
-// else -1).
+// layers are refined by fitting a 3-D quadratic (position and scale), and rejected when the
+// fitted offset is a whole sample step or more in any of the three. The box size L corresponds to a
+// Gaussian of scale s = 1.2 L / 9; keypoints carry `size` = 2 s (the same measure as SIFT's
+// keypoint size: twice the blob's sigma; on a Gaussian blob of sigma g the box filters peak at s =
+// 0.7 g, a constant factor, so sizes stay proportional to the blob's), `response` = det(H),
+// `octave` = o and `class_id` = the sign of the Laplacian (+1 when trace(H) > 0, a dark blob on a
+// brighter surround, else -1).
 //
 // Orientation (unless `upright`): Haar wavelet responses of side 4s at the points of a grid of
 // step s inside a circle of radius 6s, weighted by a Gaussian of sigma 2s; a window of 60 degrees
