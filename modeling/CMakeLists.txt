@@ -2,21 +2,33 @@
 #   features/  exchangeable detectors and descriptors (OpenCV's and our own BRIEF/SURF/DAISY)
 #   runtime/   stereo-filtered features, the online detector, arm kinematics (goes on the drone)
 #   synth/     the ray-caster that renders test captures with ground truth
+#   grasp/     gripper geometry, grasp edits and antipodal grasp suggestions
 #   (this dir) the offline modeling pipeline: tracks, bundle adjustment, scale, segmentation
 add_subdirectory(features)
 add_subdirectory(runtime)
 add_subdirectory(synth)
+
+find_package(SQLite3 REQUIRED)  # COLMAP databases (colmap_database.cc).
+add_subdirectory(grasp)
 
 aerograsp_add_library(NAME aerograsp_modeling
   SRCS
     build.cc
     bundle_adjustment.cc
     colmap_backend.cc
+    colmap_database.cc
+    colmap_io.cc
     geometry.cc
     segmentation.cc
     tracks.cc
   PUBLIC_LINK aerograsp_runtime Ceres::ceres
+  PRIVATE_LINK SQLite::SQLite3
 )
 
 aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc
   LINK aerograsp_modeling aerograsp_synth)
+aerograsp_add_test(NAME modeling_colmap_io_test SRCS colmap_io_test.cc
+  LINK aerograsp_modeling)
+aerograsp_add_test(NAME modeling_colmap_backend_test SRCS colmap_backend_test.cc
+  LINK aerograsp_modeling aerograsp_synth)
+aerograsp_add_test(NAME modeling_build_euroc_test SRCS build_euroc_test.cc LINK aerograsp_modeling)

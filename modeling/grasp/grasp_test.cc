@@ -1,0 +1,238 @@
+#include "modeling/grasp/grasp.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+
+#include "io/error.h"
+#include "io/options.h"
+#include "modeling/synth/synth.h"
+
+namespace aerograsp {
+namespace {
+
+// Points on the five faces of the synth box the cameras can see (not the bottom, which stands on
+// the floor), every `step` metres, with Gaussian noise of `sigma` metres along the face normal.
+std::vector<Eigen::Vector3d> SampleBoxFaces(const Eigen::Vector3d& size, double step, double sigma,
+                                            int seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, sigma);
+  const Eigen::Vector3d h = 0.5 * size;
+  std::vector<Eigen::Vector3d> points;
+  auto grid = [&](int axis, double value) {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    const Eigen::Vector3d lo(-h.x(), -h.y(), 0), hi(h.x(), h.y(), size.z());
+    for (double a = lo[u]; a <= hi[u] + 1e-9; a += step) {
+      for (double b = lo[v]; b <= hi[v] + 1e-9; b += step) {
+        Eigen::Vector3d p;
+        p[axis] = value + noise(rng);
+        p[u] = a;
+        p[v] = b;
+        points.push_back(p);
+      }
+    }
+  };
+  grid(0, -h.x());
+  grid(0, h.x());
+  grid(1, -h.y());
+  grid(1, h.y());
+  grid(2, size.z());
+  return points;
+}
+
+// The box as the camera sees it at the end of the rendered approach (samples/box_approach frame
+// 000029: 30 deg down onto the box), moved to where the arm can reach: the box centre at
+// arm-frame (0.1, 0, 0.3) m, i.e. in front of and slightly right of the camera.
+Eigen::Matrix4d GraspReadyCameraFromObject(const ArmOptions& arm, const Eigen::Vector3d& centre) {
+  Eigen::Matrix3d R;
+  R << -0.9960475214501194, 0.08526374920250997, 0.02488831221688998,  //
+      0.061499061338313996, 0.8641974852656722, -0.4993801877477667,   //
+      -0.06408744391517114, -0.49587579042782465, -0.8660254037844386;
+  const Eigen::Matrix4d camera_from_arm = arm.CameraFromArm();
+  const Eigen::Vector3d centre_in_camera =
+      camera_from_arm.block<3, 3>(0, 0) * Eigen::Vector3d(0.1, 0, 0.3) +
+      camera_from_arm.block<3, 1>(0, 3);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.block<3, 3>(0, 0) = R;
+  T.block<3, 1>(0, 3) = centre_in_camera - R * centre;
+  return T;
+}
+
+TEST(GraspSuggest, TopSuggestionOnTheTrueBoxGripsOppositeFacesAtTheBoxWidth) {
+  const SynthObject box = MakeSynthObject("box");
+  ASSERT_NEAR(box.size_m.x(), 0.16, 1e-12);
+  ASSERT_NEAR(box.size_m.y(), 0.10, 1e-12);
+  const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.003, 0.0005, 5);
+  GraspSuggestOptions options;  // 0.12 m opening: only the 0.10 m sides fit.
+  const ArmOptions arm;
+  const Eigen::Matrix4d camera_from_object = GraspReadyCameraFromObject(arm, box.Centre());
+  const GraspSuggestResult result =
+      SuggestGrasps(points, options, nullptr, &camera_from_object, arm);
+  ASSERT_FALSE(result.suggestions.empty());
+  EXPECT_GT(result.antipodal_pairs, 100);
+  EXPECT_LT(result.seconds, 5.0);
+  const GraspSuggestion& top = result.suggestions[0];
+  std::printf(
+      "top of %zu: width %.2f mm, contacts y %.2f / %.2f mm, cone %.1f deg, centre off "
+      "%.1f mm, score %.3f, joints %.1f %.1f %.1f deg; %d contacts, %d pairs, %.2f s\n",
+      result.suggestions.size(), 1000 * top.width_m, 1000 * top.contact_a.y(),
+      1000 * top.contact_b.y(), top.cone_angle_deg,
+      1000 * (top.grasp.position_in_object - box.Centre()).norm(), top.score.total,
+      top.arm.theta1_rad * 180 / M_PI, top.arm.theta2_rad * 180 / M_PI,
+      top.arm.theta3_rad * 180 / M_PI, result.contact_candidates, result.antipodal_pairs,
+      result.seconds);
+
+  // Contacts on the two y faces, on opposite sides.
+  EXPECT_NEAR(std::abs(top.contact_a.y()), 0.05, 0.002);
+  EXPECT_NEAR(std::abs(top.contact_b.y()), 0.05, 0.002);
+  EXPECT_LT(top.contact_a.y() * top.contact_b.y(), 0);
+  EXPECT_NEAR(top.width_m, box.size_m.y(), 0.002);
+  EXPECT_GT(std::abs(top.grasp.closing_in_object.y()), 0.97);
+  // Outward normals of the contacts: the faces' normals.
+  EXPECT_GT(std::abs(top.normal_a.y()), 0.97);
+  EXPECT_LT(top.normal_a.dot(top.normal_b), -0.9);
+  // From above, near the centre of mass, with the opening that fits the box plus clearance.
+  EXPECT_LT(top.grasp.approach_in_object.z(), -0.97);
+  EXPECT_LT((top.grasp.position_in_object - box.Centre()).norm(), 0.015);
+  EXPECT_NEAR(top.grasp.opening_width_m, 0.10 + 2 * options.finger_clearance_m, 0.002);
+  EXPECT_LE(top.grasp.opening_width_m, options.gripper.max_opening_m);
+  EXPECT_GT(top.grasp.quality, 0.6);
+  EXPECT_NO_THROW(top.grasp.Validate());
+  // Reachable by the configured arm, and every suggestion checked.
+  EXPECT_TRUE(top.arm.reachable) << top.arm.reason;
+  EXPECT_TRUE(GraspReach(top.grasp, camera_from_object, arm).reachable);
+  // The gripper stays above the support plane.
+  for (const Eigen::Vector3d& c : GripperCornersInObject(top.grasp, options.gripper)) {
+    EXPECT_GE(c.z(), options.plane_clearance_m - 1e-12);
+  }
+  // Ranked, named, and no two near-duplicates.
+  for (size_t i = 1; i < result.suggestions.size(); ++i) {
+    EXPECT_GE(result.suggestions[i - 1].score.total, result.suggestions[i].score.total);
+    EXPECT_EQ(result.suggestions[i].grasp.name, "suggested-" + std::to_string(i + 1));
+  }
+}
+
+TEST(GraspSuggest, WiderGripperPrefersTheBoxCentreAndNarrowGripperFindsNothing) {
+  const SynthObject box = MakeSynthObject("box");
+  const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0005, 6);
+  GraspSuggestOptions wide;
+  wide.gripper.max_opening_m = 0.2;  // Both the 0.10 and the 0.16 m sides fit now.
+  wide.top = 20;
+  const GraspSuggestResult r = SuggestGrasps(points, wide);
+  ASSERT_FALSE(r.suggestions.empty());
+  bool saw_x = false;
+  for (const GraspSuggestion& s : r.suggestions) {
+    if (std::abs(s.grasp.closing_in_object.x()) > 0.97) {
+      saw_x = true;
+      EXPECT_NEAR(s.width_m, box.size_m.x(), 0.002);
+    }
+  }
+  EXPECT_TRUE(saw_x) << "the 0.16 m sides should give suggestions with a 0.2 m gripper";
+  EXPECT_NEAR(r.suggestions[0].width_m, box.size_m.y(), 0.002);  // Wider margin wins.
+
+  GraspSuggestOptions narrow;
+  narrow.gripper.max_opening_m = 0.06;  // Narrower than every side of the box but its height,
+  const GraspSuggestResult none = SuggestGrasps(points, narrow);  // and the bottom is unseen.
+  EXPECT_TRUE(none.suggestions.empty());
+}
+
+TEST(GraspSuggest, LowFrictionNarrowsTheConeAndUnreachablePosesAreDropped) {
+  const SynthObject box = MakeSynthObject("box");
+  const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0005, 7);
+  GraspSuggestOptions high, low;
+  high.friction = 0.8;
+  low.friction = 0.1;
+  const GraspSuggestResult rh = SuggestGrasps(points, high);
+  const GraspSuggestResult rl = SuggestGrasps(points, low);
+  EXPECT_GT(rh.antipodal_pairs, 2 * rl.antipodal_pairs);
+  for (const GraspSuggestion& s : rl.suggestions) {
+    EXPECT_LE(s.cone_angle_deg, std::atan(0.1) * 180 / M_PI + 1e-9);
+  }
+  // The object far behind the arm: nothing reachable.
+  Eigen::Matrix4d far = Eigen::Matrix4d::Identity();
+  far(2, 3) = 3.0;
+  const ArmOptions arm;
+  const GraspSuggestResult rf = SuggestGrasps(points, high, nullptr, &far, arm);
+  EXPECT_TRUE(rf.suggestions.empty());
+  EXPECT_GT(rf.rejected_reach, 0);
+}
+
+TEST(GraspSuggest, NormalsArePlaneNormalsPointingOutwards) {
+  const SynthObject box = MakeSynthObject("box");
+  const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0, 8);
+  const std::vector<Eigen::Vector3d> normals = EstimateNormals(points, 0.012, 6, box.Centre());
+  int checked = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& p = points[i];
+    // Away from the edges: the face normal.
+    if (std::abs(p.z() - 0.07) < 1e-9 && std::abs(p.x()) < 0.06 && std::abs(p.y()) < 0.03) {
+      EXPECT_GT(normals[i].z(), 0.999);
+      ++checked;
+    }
+    if (std::abs(p.y() + 0.05) < 1e-9 && std::abs(p.x()) < 0.06 && p.z() > 0.015 && p.z() < 0.055) {
+      EXPECT_LT(normals[i].y(), -0.999);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(GraspSuggest, TooFewPointsAndBadOptionsThrow) {
+  std::vector<Eigen::Vector3d> few(5, Eigen::Vector3d::Zero());
+  EXPECT_THROW(SuggestGrasps(few, GraspSuggestOptions()), Error);
+  GraspSuggestOptions bad;
+  bad.friction = 0;
+  std::string error;
+  EXPECT_FALSE(bad.Check(&error));
+  EXPECT_NE(error.find("grasp.friction"), std::string::npos);
+  GraspSuggestOptions o;
+  OptionRegistry registry;
+  o.Register(&registry);
+  registry.FromJson({{"grasp", {{"friction", 0.7}}}, {"gripper", {{"max_opening_m", 0.09}}}}, "t");
+  EXPECT_DOUBLE_EQ(o.friction, 0.7);
+  EXPECT_DOUBLE_EQ(o.gripper.max_opening_m, 0.09);
+}
+
+TEST(GripperGeometry, FingersFrameTheOpeningAndThePalmSitsBehind) {
+  GripperOptions o;
+  const std::vector<GripperBox> boxes = GripperBoxes(0.08, o);
+  ASSERT_EQ(boxes.size(), 3u);
+  // Inner faces of the fingers at +-opening/2, fingertips at z = 0.
+  EXPECT_NEAR(boxes[0].centre_in_grasp.x() + 0.5 * boxes[0].size.x(), -0.04, 1e-12);
+  EXPECT_NEAR(boxes[1].centre_in_grasp.x() - 0.5 * boxes[1].size.x(), 0.04, 1e-12);
+  EXPECT_NEAR(boxes[0].centre_in_grasp.z() + 0.5 * boxes[0].size.z(), 0.0, 1e-12);
+  EXPECT_NEAR(boxes[2].centre_in_grasp.z() + 0.5 * boxes[2].size.z(), -o.finger_length_m, 1e-12);
+  // A grasp from above at height 0.05: every corner at or above the fingertips.
+  const Grasp g = MakeGrasp("g", {0, 0, 0.05}, {0, 0, -1}, {1, 0, 0}, 0.08);
+  for (const Eigen::Vector3d& c : GripperCornersInObject(g, o)) EXPECT_GE(c.z(), 0.05 - 1e-12);
+}
+
+TEST(GraspEdit, MakeAddRemoveAndUniqueNames) {
+  Model model;
+  model.name = "box";
+  const Grasp g = MakeGrasp("top", {0, 0, 0.07}, {0, 0, -2}, {1, 0.01, 0}, 0.09);
+  EXPECT_NEAR(g.approach_in_object.norm(), 1, 1e-12);
+  EXPECT_NEAR(g.closing_in_object.dot(g.approach_in_object), 0, 1e-12);
+  AddGrasp(&model, g);
+  EXPECT_THROW(AddGrasp(&model, g), Error);
+  EXPECT_EQ(UniqueGraspName(model, "top"), "top-2");
+  EXPECT_EQ(UniqueGraspName(model, "side"), "side");
+  EXPECT_EQ(FindGrasp(model, "top"), 0);
+  try {
+    RemoveGrasp(&model, "nope");
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("grasps: top"), std::string::npos) << e.what();
+  }
+  RemoveGrasp(&model, "top");
+  EXPECT_TRUE(model.grasps.empty());
+  EXPECT_THROW(MakeGrasp("skew", {0, 0, 0}, {0, 0, -1}, {0, 0.2, -1}, 0.05), Error);
+  EXPECT_THROW(MakeGrasp("zero", {0, 0, 0}, {0, 0, 0}, {1, 0, 0}, 0.05), Error);
+  EXPECT_THROW(MakeGrasp("w", {0, 0, 0}, {0, 0, -1}, {1, 0, 0}, 0.0), Error);
+}
+
+}  // namespace
+}  // namespace aerograsp
