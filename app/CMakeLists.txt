@@ -13,6 +13,7 @@ add_executable(aerograsp
   cmd_bench.cc
   bench_detect.cc
   bench_pnp.cc
+  bench_features.cc
   bench_build.cc
 )
 target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_synth CLI11::CLI11)

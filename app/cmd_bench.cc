@@ -6,6 +6,7 @@ namespace aerograsp {
 
 void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchPnpCommand(CLI::App& bench, RunFunction* run);
+void RegisterBenchFeaturesCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchBuildCommand(CLI::App& bench, RunFunction* run);
 
 void RegisterBenchCommand(CLI::App& app, RunFunction* run) {
@@ -13,6 +14,7 @@ void RegisterBenchCommand(CLI::App& app, RunFunction* run) {
   bench->require_subcommand(1);
   RegisterBenchDetectCommand(*bench, run);
   RegisterBenchPnpCommand(*bench, run);
+  RegisterBenchFeaturesCommand(*bench, run);
   RegisterBenchBuildCommand(*bench, run);
 }
 

@@ -1,0 +1,292 @@
+// `aerograsp bench features CAPTURE [--sizes 640x480,1280x720] [--frames N] [--csv FILE]`: the
+// paper's Table 1 on any capture. For every detector (FAST, SIFT, SURF) x descriptor (SIFT, BRIEF,
+// rBRIEF = ORB's, SURF, DAISY) pair, and for AKAZE, BRISK and ORB with their own detectors, the
+// mean time of one stereo frame's feature stage: detection + description in both rectified images
+// + stereo matching and filtering (ComputeStereoFeatures), at each image size. Frames are
+// rectified at the capture's native size and the rectified pair is then resized to each size; the
+// rectified camera is scaled with it (the x focal length sets the disparity range), so the stereo
+// filter sees the same geometry at every size. Printed as Markdown laid out like Table 1 (rows
+// descriptors, columns detector x size) plus the mean stereo pairs kept; --csv writes one line per
+// pair and size, --json the same numbers.
+#include <algorithm>
+#include <iomanip>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/cli_options.h"
+#include "app/command.h"
+#include "io/capture.h"
+#include "io/error.h"
+#include "io/options.h"
+#include "io/progress.h"
+#include "io/rectify.h"
+#include "modeling/features/features.h"
+#include "modeling/runtime/stereo_features.h"
+
+namespace aerograsp {
+namespace {
+
+struct BenchFeaturesState {
+  std::string capture_path;
+  std::string sizes = "640x480,1280x720";
+  int frames = 5;
+  std::string csv;
+  CaptureOptions capture;
+  FeatureOptions features;
+  StereoMatchOptions stereo;
+  OptionRegistry registry;
+  std::unique_ptr<CliOptions> cli;
+};
+
+struct Cell {
+  std::string detector, descriptor;
+  cv::Size size;
+  double features_ms = 0, matching_ms = 0, total_ms = 0;
+  double left_keypoints = 0, pairs = 0;
+};
+
+std::vector<cv::Size> ParseSizes(const std::string& text) {
+  std::vector<cv::Size> sizes;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    int w = 0, h = 0;
+    char x = 0, extra = 0;
+    std::istringstream is(item);
+    if (!(is >> w >> x >> h) || (x != 'x' && x != 'X') || (is >> extra) || w < 64 || h < 64 ||
+        w > 8192 || h > 8192) {
+      throw Error("--sizes: '" + item + "' is not WIDTHxHEIGHT (64..8192 each), e.g. 640x480");
+    }
+    sizes.emplace_back(w, h);
+  }
+  if (sizes.empty()) throw Error("--sizes: no size given (e.g. 640x480,1280x720)");
+  return sizes;
+}
+
+std::string SizeName(const cv::Size& s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height);
+}
+
+// The rectified camera of the native pair, scaled to `size` (images resized, maps not used).
+RectifiedStereo Scaled(const RectifiedStereo& native, const cv::Size& size) {
+  RectifiedStereo r;
+  const double sx = double(size.width) / native.width, sy = double(size.height) / native.height;
+  r.width = size.width;
+  r.height = size.height;
+  r.f = native.f * sx;
+  r.cx = (native.cx + 0.5) * sx - 0.5;
+  r.cy = (native.cy + 0.5) * sy - 0.5;
+  r.baseline_m = native.baseline_m;
+  r.left_rect_from_left_R = native.left_rect_from_left_R;
+  r.right_rect_from_right_R = native.right_rect_from_right_R;
+  return r;
+}
+
+int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
+  s.cli->Apply();
+  if (s.cli->wrote_config()) return 0;
+  std::string error;
+  if (!s.stereo.Check(&error)) throw Error(error);
+  const std::vector<cv::Size> sizes = ParseSizes(s.sizes);
+  const auto capture = Capture::Open(s.capture_path, s.capture);
+  const size_t n = s.frames > 0 ? std::min<size_t>(s.frames, capture->size()) : capture->size();
+  if (n == 0) throw Error("bench features: the capture " + s.capture_path + " has no frames");
+  const RectifiedStereo native = RectifiedStereo::Compute(capture->calibration());
+
+  // Rectified grey pairs at each size, prepared once.
+  std::vector<std::vector<std::pair<cv::Mat, cv::Mat>>> pairs(sizes.size());
+  for (size_t i = 0; i < n; ++i) {
+    const StereoFrame f = capture->Read(i);
+    cv::Mat lg = f.left, rg = f.right, lr, rr;
+    if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
+    if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
+    native.Rectify(lg, rg, &lr, &rr);
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      cv::Mat l, r;
+      const int interp = sizes[k].area() < lr.size().area() ? cv::INTER_AREA : cv::INTER_LINEAR;
+      cv::resize(lr, l, sizes[k], 0, 0, interp);
+      cv::resize(rr, r, sizes[k], 0, 0, interp);
+      pairs[k].emplace_back(l, r);
+    }
+  }
+
+  const auto has = [](const std::vector<std::string>& names, const std::string& name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  std::vector<std::string> detectors = {"fast", "sift", "surf"};
+  std::vector<std::pair<std::string, std::string>> rows = {{"sift", "SIFT descriptor"},
+                                                           {"brief", "BRIEF descriptor"},
+                                                           {"orb", "rBRIEF descriptor"},
+                                                           {"surf", "SURF descriptor"},
+                                                           {"daisy", "DAISY descriptor"}};
+  if (!has(DetectorNames(), "surf")) {
+    context.Warn("SURF is not built (AEROGRASP_WITH_SURF=OFF): its column and row are left out");
+    detectors.pop_back();
+    rows.erase(rows.begin() + 3);
+  }
+  const std::vector<std::pair<std::string, std::string>> extras = {
+      {"akaze", "AKAZE (own detector)"},
+      {"brisk", "BRISK (own detector)"},
+      {"orb", "ORB (own detector)"}};
+
+  std::vector<std::string> types;
+  for (const auto& [desc, label] : rows) {
+    for (const std::string& det : detectors) types.push_back(det + "+" + desc);
+  }
+  for (const auto& [name, label] : extras) types.push_back(name + "+" + name);
+
+  Progress* progress = context.progress();
+  if (progress) progress->BeginStage("bench features", types.size() * sizes.size());
+  std::map<std::pair<std::string, int>, Cell> cells;  // (type, size index) -> cell.
+  size_t done = 0;
+  for (const std::string& type : types) {
+    FeatureOptions fo = s.features;
+    fo.type = type;
+    const FeatureExtractor extractor(fo);
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      CheckCancelled(progress);
+      const RectifiedStereo rect = Scaled(native, sizes[k]);
+      Cell c;
+      c.detector = fo.detector();
+      c.descriptor = fo.descriptor();
+      c.size = sizes[k];
+      // One untimed pass on the first frame (allocations, lazy initialisation).
+      ComputeStereoFeatures(pairs[k][0].first, pairs[k][0].second, rect, extractor, s.stereo);
+      for (const auto& [left, right] : pairs[k]) {
+        StereoTimings t;
+        Stopwatch clock;
+        const StereoFeatures sf =
+            ComputeStereoFeatures(left, right, rect, extractor, s.stereo, cv::Rect(), &t);
+        c.total_ms += clock.ElapsedMs();
+        c.features_ms += t.features_ms;
+        c.matching_ms += t.matching_ms;
+        c.left_keypoints += sf.num_left;
+        c.pairs += static_cast<double>(sf.size_pairs());
+      }
+      const double m = static_cast<double>(pairs[k].size());
+      for (double* v : {&c.total_ms, &c.features_ms, &c.matching_ms, &c.left_keypoints, &c.pairs}) {
+        *v /= m;
+      }
+      cells[{type, static_cast<int>(k)}] = c;
+      if (progress) progress->Advance(++done);
+    }
+  }
+
+  // Markdown, laid out like the paper's Table 1.
+  std::ostringstream t;
+  t << "\nFeature detection + description (both images) + stereo matching and filtering, mean of "
+    << n << " frame(s) of " << s.capture_path << " (" << native.width << "x" << native.height
+    << " rectified, then resized), at most " << s.features.max_features
+    << " keypoints per image\n\n";
+  auto header = [&](std::ostream& o) {
+    o << "| |";
+    for (const std::string& det : detectors) {
+      for (const cv::Size& size : sizes) {
+        std::string name = det;
+        std::transform(name.begin(), name.end(), name.begin(), ::toupper);
+        o << " " << name << " detector " << SizeName(size) << " |";
+      }
+    }
+    o << "\n|---|";
+    for (size_t i = 0; i < detectors.size() * sizes.size(); ++i) o << "---|";
+    o << "\n";
+  };
+  auto body = [&](std::ostream& o, bool seconds) {
+    o << std::fixed << std::setprecision(seconds ? 3 : 0);
+    for (const auto& [desc, label] : rows) {
+      o << "| " << label << " |";
+      for (const std::string& det : detectors) {
+        for (size_t k = 0; k < sizes.size(); ++k) {
+          const Cell& c = cells[{det + "+" + desc, static_cast<int>(k)}];
+          if (seconds) {
+            o << " " << c.total_ms / 1000.0 << " s |";
+          } else {
+            o << " " << c.pairs << " |";
+          }
+        }
+      }
+      o << "\n";
+    }
+  };
+  header(t);
+  body(t, true);
+  t << "\nOwn detector + descriptor (extra rows)\n\n| |";
+  for (const cv::Size& size : sizes) t << " " << SizeName(size) << " |";
+  t << " pairs kept |\n|---|";
+  for (size_t k = 0; k <= sizes.size(); ++k) t << "---|";
+  t << "\n";
+  for (const auto& [name, label] : extras) {
+    t << "| " << label << " |" << std::setprecision(3);
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      t << " " << cells[{name + "+" + name, static_cast<int>(k)}].total_ms / 1000.0 << " s |";
+    }
+    t << std::setprecision(0);
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      t << (k ? " / " : " ") << cells[{name + "+" + name, static_cast<int>(k)}].pairs;
+    }
+    t << " |\n";
+  }
+  t << "\nMean stereo pairs kept per frame\n\n";
+  header(t);
+  body(t, false);
+  context.Print(t.str());
+
+  std::ostringstream csv;
+  csv << "detector,descriptor,width,height,frames,features_ms,matching_ms,total_ms,left_keypoints,"
+         "pairs\n";
+  nlohmann::json json = {{"capture", s.capture_path},
+                         {"frames", n},
+                         {"max_features", s.features.max_features},
+                         {"cells", nlohmann::json::array()}};
+  for (const std::string& type : types) {
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      const Cell& c = cells[{type, static_cast<int>(k)}];
+      csv << c.detector << "," << c.descriptor << "," << c.size.width << "," << c.size.height << ","
+          << n << "," << std::setprecision(4) << c.features_ms << "," << c.matching_ms << ","
+          << c.total_ms << "," << std::setprecision(1) << c.left_keypoints << "," << c.pairs
+          << "\n";
+      json["cells"].push_back({{"detector", c.detector},
+                               {"descriptor", c.descriptor},
+                               {"width", c.size.width},
+                               {"height", c.size.height},
+                               {"features_ms", c.features_ms},
+                               {"matching_ms", c.matching_ms},
+                               {"total_ms", c.total_ms},
+                               {"left_keypoints", c.left_keypoints},
+                               {"pairs", c.pairs}});
+    }
+  }
+  if (!s.csv.empty()) {
+    WriteFileAtomic(s.csv, csv.str());
+    context.Print("wrote " + s.csv + "\n");
+  }
+  context.EmitJson(json);
+  return 0;
+}
+
+}  // namespace
+
+void RegisterBenchFeaturesCommand(CLI::App& bench, RunFunction* run) {
+  auto state = std::make_shared<BenchFeaturesState>();
+  CLI::App* cmd = bench.add_subcommand(
+      "features",
+      "Paper Table 1: feature + stereo-filter time per detector x descriptor and image size "
+      "(features.type is ignored: every pair is measured)");
+  cmd->add_option("capture", state->capture_path, "CAPTURE folder")->required();
+  cmd->add_option("--sizes", state->sizes, "Image sizes WIDTHxHEIGHT, comma-separated")
+      ->capture_default_str();
+  cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--csv", state->csv, "Also write the measurements as CSV to FILE");
+  state->capture.Register(&state->registry);
+  state->features.Register(&state->registry);
+  state->stereo.Register(&state->registry);
+  state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
+  cmd->callback([run, state] {
+    *run = [state](CommandContext& context) { return RunBenchFeatures(*state, context); };
+  });
+}
+
+}  // namespace aerograsp
