@@ -1,1 +1,16 @@
-# VTK scene code (added by the studio work).
+# VTK scene code of the studio (no Qt): model points, cameras, object frame, support plane,
+# grippers, picking, cropping.
+find_package(VTK 9 REQUIRED COMPONENTS
+  CommonCore CommonDataModel CommonTransforms FiltersCore FiltersGeneral FiltersSources
+  GUISupportQt InteractionStyle InteractionWidgets RenderingAnnotation RenderingCore
+  RenderingOpenGL2 IOImage)
+
+aerograsp_add_library(NAME aerograsp_viewer
+  SRCS scene.cc
+  PUBLIC_LINK aerograsp_grasp ${VTK_LIBRARIES}
+)
+vtk_module_autoinit(TARGETS aerograsp_viewer MODULES ${VTK_LIBRARIES})
+
+# Needs a display: run under xvfb-run (scripts/test.sh does).
+aerograsp_add_test(NAME viewer_scene_test SRCS scene_test.cc LINK aerograsp_viewer
+  LABELS gui TIMEOUT 120)

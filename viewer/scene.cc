@@ -1,0 +1,390 @@
+#include "viewer/scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <vtkActor.h>
+#include <vtkAppendPolyData.h>
+#include <vtkAxesActor.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCoordinate.h>
+#include <vtkCubeSource.h>
+#include <vtkLineSource.h>
+#include <vtkMatrix4x4.h>
+#include <vtkOutlineSource.h>
+#include <vtkPlaneSource.h>
+#include <vtkPointData.h>
+#include <vtkPointPicker.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkRenderer.h>
+#include <vtkTransform.h>
+#include <vtkTransformPolyDataFilter.h>
+#include <vtkUnsignedCharArray.h>
+
+#include "io/error.h"
+
+namespace aerograsp {
+namespace {
+
+vtkSmartPointer<vtkActor> ActorFor(vtkPolyData* data) {
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputData(data);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  return actor;
+}
+
+// Blue (few observations) to red (many), as in a "jet" map.
+std::array<uint8_t, 3> CountColor(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  const double r = std::clamp(1.5 - std::abs(4 * t - 3), 0.0, 1.0);
+  const double g = std::clamp(1.5 - std::abs(4 * t - 2), 0.0, 1.0);
+  const double b = std::clamp(1.5 - std::abs(4 * t - 1), 0.0, 1.0);
+  return {static_cast<uint8_t>(255 * r), static_cast<uint8_t>(255 * g),
+          static_cast<uint8_t>(255 * b)};
+}
+
+}  // namespace
+
+ModelScene::ModelScene() {
+  renderer_ = vtkSmartPointer<vtkRenderer>::New();
+  renderer_->SetBackground(0.16, 0.17, 0.20);
+  renderer_->SetBackground2(0.05, 0.05, 0.07);
+  renderer_->GradientBackgroundOn();
+  points_data_ = vtkSmartPointer<vtkPolyData>::New();
+  points_actor_ = ActorFor(points_data_);
+  points_actor_->GetProperty()->SetPointSize(point_size_);
+  points_actor_->GetProperty()->SetRenderPointsAsSpheres(true);
+  picker_ = vtkSmartPointer<vtkPointPicker>::New();
+  picker_->PickFromListOn();
+  picker_->AddPickList(points_actor_);
+  picker_->SetTolerance(0.005);
+  axes_actor_ = vtkSmartPointer<vtkAxesActor>::New();
+  axes_actor_->SetTotalLength(0.05, 0.05, 0.05);
+  axes_actor_->AxisLabelsOff();
+  axes_actor_->SetConeRadius(0.3);
+  axes_actor_->SetShaftTypeToCylinder();
+  axes_actor_->SetCylinderRadius(0.02);
+  axes_actor_->PickableOff();
+}
+
+ModelScene::~ModelScene() = default;
+
+vtkRenderer* ModelScene::renderer() const { return renderer_.Get(); }
+
+void ModelScene::Clear() {
+  renderer_->RemoveAllViewProps();
+  grasp_actors_.clear();
+  suggestion_actors_.clear();
+  num_points_ = 0;
+  num_frustums_ = 0;
+}
+
+void ModelScene::SetModel(const Model& model) {
+  Clear();
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  auto verts = vtkSmartPointer<vtkCellArray>::New();
+  for (size_t i = 0; i < model.num_points(); ++i) {
+    const Eigen::Vector3f& p = model.points_in_object[i];
+    points->InsertNextPoint(p.x(), p.y(), p.z());
+    const vtkIdType id = static_cast<vtkIdType>(i);
+    verts->InsertNextCell(1, &id);
+  }
+  points_data_ = vtkSmartPointer<vtkPolyData>::New();
+  points_data_->SetPoints(points);
+  points_data_->SetVerts(verts);
+  static_cast<vtkPolyDataMapper*>(points_actor_->GetMapper())->SetInputData(points_data_);
+  image_colors_ = model.colors;
+  observation_counts_ = model.observation_counts;
+  num_points_ = static_cast<int>(model.num_points());
+  UpdateColors();
+  renderer_->AddActor(points_actor_);
+
+  camera_ = model.camera;
+  cam_from_object_.clear();
+  for (const ModelingView& v : model.views) cam_from_object_.push_back(v.cam_from_object);
+  BuildFrustums();
+
+  bbox_min_ = model.bbox_min_in_object;
+  bbox_max_ = model.bbox_max_in_object;
+  if ((bbox_max_ - bbox_min_).minCoeff() <= 0 && num_points_ > 0) {
+    bbox_min_ = bbox_max_ = model.points_in_object[0].cast<double>();
+    for (const auto& p : model.points_in_object) {
+      bbox_min_ = bbox_min_.cwiseMin(p.cast<double>());
+      bbox_max_ = bbox_max_.cwiseMax(p.cast<double>());
+    }
+  }
+  auto outline = vtkSmartPointer<vtkOutlineSource>::New();
+  outline->SetBounds(bbox_min_.x(), bbox_max_.x(), bbox_min_.y(), bbox_max_.y(), bbox_min_.z(),
+                     bbox_max_.z());
+  outline->Update();
+  bbox_actor_ = ActorFor(outline->GetOutput());
+  bbox_actor_->GetProperty()->SetColor(0.9, 0.9, 0.3);
+  bbox_actor_->PickableOff();
+  renderer_->AddActor(bbox_actor_);
+
+  const double half = std::max(0.1, 1.5 * (bbox_max_ - bbox_min_).head<2>().maxCoeff());
+  const Eigen::Vector2d c = 0.5 * (bbox_min_ + bbox_max_).head<2>();
+  auto plane = vtkSmartPointer<vtkPlaneSource>::New();
+  plane->SetOrigin(c.x() - half, c.y() - half, 0);
+  plane->SetPoint1(c.x() + half, c.y() - half, 0);
+  plane->SetPoint2(c.x() - half, c.y() + half, 0);
+  plane->SetResolution(10, 10);
+  plane->Update();
+  plane_actor_ = ActorFor(plane->GetOutput());
+  plane_actor_->GetProperty()->SetColor(0.45, 0.55, 0.7);
+  plane_actor_->GetProperty()->SetOpacity(0.25);
+  plane_actor_->GetProperty()->SetEdgeVisibility(true);
+  plane_actor_->GetProperty()->SetEdgeColor(0.5, 0.6, 0.75);
+  plane_actor_->PickableOff();
+  renderer_->AddActor(plane_actor_);
+
+  const double axis = std::max(0.02, 0.4 * (bbox_max_ - bbox_min_).maxCoeff());
+  axes_actor_->SetTotalLength(axis, axis, axis);
+  renderer_->AddActor(axes_actor_);
+}
+
+void ModelScene::BuildFrustums() {
+  if (cameras_actor_) renderer_->RemoveActor(cameras_actor_);
+  cameras_actor_ = nullptr;
+  num_frustums_ = 0;
+  if (cam_from_object_.empty() || camera_.f <= 0) return;
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  auto lines = vtkSmartPointer<vtkCellArray>::New();
+  const double d = frustum_depth_m_;
+  const double corners[4][2] = {{0, 0},
+                                {double(camera_.width), 0},
+                                {double(camera_.width), double(camera_.height)},
+                                {0, double(camera_.height)}};
+  for (const Eigen::Matrix4d& cam_from_object : cam_from_object_) {
+    const Eigen::Matrix3d R = cam_from_object.block<3, 3>(0, 0).transpose();
+    const Eigen::Vector3d centre = -R * cam_from_object.block<3, 1>(0, 3);
+    const vtkIdType apex = points->InsertNextPoint(centre.data());
+    vtkIdType ids[4];
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d ray((corners[k][0] - camera_.cx) / camera_.f,
+                                (corners[k][1] - camera_.cy) / camera_.f, 1.0);
+      const Eigen::Vector3d p = centre + R * (d * ray);
+      ids[k] = points->InsertNextPoint(p.data());
+    }
+    for (int k = 0; k < 4; ++k) {
+      const vtkIdType side[2] = {apex, ids[k]};
+      lines->InsertNextCell(2, side);
+      const vtkIdType edge[2] = {ids[k], ids[(k + 1) % 4]};
+      lines->InsertNextCell(2, edge);
+    }
+    ++num_frustums_;
+  }
+  auto data = vtkSmartPointer<vtkPolyData>::New();
+  data->SetPoints(points);
+  data->SetLines(lines);
+  cameras_actor_ = ActorFor(data);
+  cameras_actor_->GetProperty()->SetColor(0.4, 0.8, 1.0);
+  cameras_actor_->PickableOff();
+  renderer_->AddActor(cameras_actor_);
+}
+
+void ModelScene::SetFrustumDepth(double depth_m) {
+  frustum_depth_m_ = depth_m;
+  const bool visible = !cameras_actor_ || cameras_actor_->GetVisibility();
+  BuildFrustums();
+  if (cameras_actor_) cameras_actor_->SetVisibility(visible);
+}
+
+void ModelScene::UpdateColors() {
+  auto colors = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  colors->SetNumberOfComponents(3);
+  colors->SetName("colors");
+  uint32_t max_count = 1;
+  for (uint32_t c : observation_counts_) max_count = std::max(max_count, c);
+  for (int i = 0; i < num_points_; ++i) {
+    std::array<uint8_t, 3> c = {200, 200, 200};
+    if (coloring_ == PointColoring::kImage && i < static_cast<int>(image_colors_.size())) {
+      c = image_colors_[i];
+    } else if (coloring_ == PointColoring::kObservations &&
+               i < static_cast<int>(observation_counts_.size())) {
+      c = CountColor(static_cast<double>(observation_counts_[i]) / max_count);
+    }
+    colors->InsertNextTypedTuple(c.data());
+  }
+  points_data_->GetPointData()->SetScalars(colors);
+  points_data_->Modified();
+}
+
+void ModelScene::SetColoring(PointColoring coloring) {
+  coloring_ = coloring;
+  UpdateColors();
+}
+
+void ModelScene::SetPointSize(double pixels) {
+  point_size_ = pixels;
+  points_actor_->GetProperty()->SetPointSize(pixels);
+}
+
+void ModelScene::SetShowCameras(bool show) {
+  if (cameras_actor_) cameras_actor_->SetVisibility(show);
+}
+
+void ModelScene::SetShowPlane(bool show) {
+  if (plane_actor_) plane_actor_->SetVisibility(show);
+}
+
+std::vector<vtkSmartPointer<vtkActor>> ModelScene::MakeGrippers(
+    const std::vector<Grasp>& grasps, int highlighted, const GripperOptions& gripper,
+    const std::array<double, 3>& color, const std::array<double, 3>& highlight, double opacity) {
+  std::vector<vtkSmartPointer<vtkActor>> actors;
+  for (size_t i = 0; i < grasps.size(); ++i) {
+    const Grasp& g = grasps[i];
+    const Eigen::Matrix4d object_from_grasp = g.ObjectFromGrasp();
+    auto matrix = vtkSmartPointer<vtkMatrix4x4>::New();
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) matrix->SetElement(r, c, object_from_grasp(r, c));
+    }
+    auto transform = vtkSmartPointer<vtkTransform>::New();
+    transform->SetMatrix(matrix);
+    auto append = vtkSmartPointer<vtkAppendPolyData>::New();
+    for (const GripperBox& box : GripperBoxes(g.opening_width_m, gripper)) {
+      auto cube = vtkSmartPointer<vtkCubeSource>::New();
+      cube->SetCenter(box.centre_in_grasp.data());
+      cube->SetXLength(box.size.x());
+      cube->SetYLength(box.size.y());
+      cube->SetZLength(box.size.z());
+      append->AddInputConnection(cube->GetOutputPort());
+    }
+    // The approach axis: from the pre-grasp stand-off to the grasp position.
+    auto line = vtkSmartPointer<vtkLineSource>::New();
+    line->SetPoint1(0, 0, -std::max(g.approach_distance_m, gripper.finger_length_m));
+    line->SetPoint2(0, 0, 0);
+    append->AddInputConnection(line->GetOutputPort());
+    auto moved = vtkSmartPointer<vtkTransformPolyDataFilter>::New();
+    moved->SetTransform(transform);
+    moved->SetInputConnection(append->GetOutputPort());
+    moved->Update();
+    auto actor = ActorFor(moved->GetOutput());
+    const auto& c = static_cast<int>(i) == highlighted ? highlight : color;
+    actor->GetProperty()->SetColor(c[0], c[1], c[2]);
+    actor->GetProperty()->SetLineWidth(2);
+    actor->GetProperty()->SetOpacity(static_cast<int>(i) == highlighted ? 1.0 : opacity);
+    actor->PickableOff();
+    renderer_->AddActor(actor);
+    actors.push_back(actor);
+  }
+  return actors;
+}
+
+void ModelScene::SetGrasps(const std::vector<Grasp>& grasps, int selected,
+                           const GripperOptions& gripper) {
+  for (auto& a : grasp_actors_) renderer_->RemoveActor(a);
+  grasp_actors_ = MakeGrippers(grasps, selected, gripper, {0.3, 0.9, 0.4}, {1.0, 1.0, 0.2}, 1.0);
+}
+
+void ModelScene::SetSuggestions(const std::vector<Grasp>& suggestions, int highlighted,
+                                const GripperOptions& gripper) {
+  for (auto& a : suggestion_actors_) renderer_->RemoveActor(a);
+  suggestion_actors_ =
+      MakeGrippers(suggestions, highlighted, gripper, {1.0, 0.55, 0.1}, {1.0, 0.35, 0.0}, 0.35);
+}
+
+void ModelScene::ResetView() {
+  vtkCamera* camera = renderer_->GetActiveCamera();
+  const Eigen::Vector3d centre = 0.5 * (bbox_min_ + bbox_max_);
+  const double radius = std::max(0.05, 0.5 * (bbox_max_ - bbox_min_).norm());
+  const double elevation = 35.0 * M_PI / 180.0, azimuth = -60.0 * M_PI / 180.0;
+  const double distance = 3.2 * radius;
+  const Eigen::Vector3d eye =
+      centre + distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                          std::cos(elevation) * std::sin(azimuth),
+                                          std::sin(elevation));
+  camera->SetFocalPoint(centre.data());
+  camera->SetPosition(eye.data());
+  camera->SetViewUp(0, 0, 1);
+  camera->SetViewAngle(30);
+  renderer_->ResetCameraClippingRange();
+}
+
+int ModelScene::PickPoint(double display_x, double display_y) const {
+  if (num_points_ == 0) return -1;
+  if (!picker_->Pick(display_x, display_y, 0, renderer_)) return -1;
+  const vtkIdType id = picker_->GetPointId();
+  if (id < 0 || id >= num_points_) return -1;
+  // The picker accepts points within its tolerance of the pick ray; make sure the point is
+  // really under the cursor (a few pixels).
+  const Eigen::Vector3d p(points_data_->GetPoint(id));
+  const Eigen::Vector2d d = WorldToDisplay(p);
+  if ((d - Eigen::Vector2d(display_x, display_y)).norm() > 2.0 * point_size_ + 3) return -1;
+  return static_cast<int>(id);
+}
+
+Eigen::Vector2d ModelScene::WorldToDisplay(const Eigen::Vector3d& p) const {
+  auto coordinate = vtkSmartPointer<vtkCoordinate>::New();
+  coordinate->SetCoordinateSystemToWorld();
+  coordinate->SetValue(p.x(), p.y(), p.z());
+  const double* d = coordinate->GetComputedDoubleDisplayValue(renderer_);
+  return Eigen::Vector2d(d[0], d[1]);
+}
+
+size_t CropModelToBox(Model* model, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  const size_t n = model->num_points();
+  std::vector<int64_t> new_index(n, -1);
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = model->points_in_object[i].cast<double>();
+    if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) {
+      new_index[i] = static_cast<int64_t>(kept++);
+    }
+  }
+  if (kept == 0)
+    throw Error("the crop box holds none of the model's " + std::to_string(n) + " points");
+  Model& m = *model;
+  auto filter = [&](auto& v) {
+    if (v.size() != n) return;
+    std::remove_reference_t<decltype(v)> out;
+    out.reserve(kept);
+    for (size_t i = 0; i < n; ++i) {
+      if (new_index[i] >= 0) out.push_back(v[i]);
+    }
+    v.swap(out);
+  };
+  filter(m.points_in_object);
+  filter(m.colors);
+  filter(m.observation_counts);
+  if (!m.descriptors.empty()) {
+    cv::Mat descriptors;
+    std::vector<uint32_t> descriptor_point;
+    for (size_t r = 0; r < m.descriptor_point.size(); ++r) {
+      const int64_t ni = new_index[m.descriptor_point[r]];
+      if (ni < 0) continue;
+      descriptors.push_back(m.descriptors.row(static_cast<int>(r)));
+      descriptor_point.push_back(static_cast<uint32_t>(ni));
+    }
+    m.descriptors = descriptors;
+    m.descriptor_point = descriptor_point;
+  }
+  std::vector<Observation> observations;
+  for (const Observation& o : m.observations) {
+    const int64_t ni = new_index[o.point];
+    if (ni < 0) continue;
+    Observation k = o;
+    k.point = static_cast<uint32_t>(ni);
+    observations.push_back(k);
+  }
+  m.observations.swap(observations);
+  m.bbox_min_in_object = m.bbox_max_in_object = m.points_in_object[0].cast<double>();
+  for (const auto& p : m.points_in_object) {
+    m.bbox_min_in_object = m.bbox_min_in_object.cwiseMin(p.cast<double>());
+    m.bbox_max_in_object = m.bbox_max_in_object.cwiseMax(p.cast<double>());
+  }
+  for (ModelingView& v : m.views) {
+    v.num_observations = 0;
+  }
+  for (const Observation& o : m.observations) {
+    if (o.view < m.views.size()) ++m.views[o.view].num_observations;
+  }
+  return n - kept;
+}
+
+}  // namespace aerograsp

@@ -1,0 +1,115 @@
+// The studio's 3D scene of a model, in VTK (no Qt): what the 3D view draws and picks.
+//
+// Everything is drawn in the object frame (io/model.h): the model points (coloured by their image
+// colour or by how many views observed them), the modeling cameras as frustums (rectified left
+// camera of each view: apex at the camera centre, the image rectangle at `frustum_depth_m`), the
+// object frame's axes at the origin (x red, y green, z blue), the model's bounding box, the
+// support plane z = 0 as a translucent square, the grasps as parallel grippers (two fingers and a
+// palm, modeling/grasp/grasp.h GripperBoxes, with the approach axis as a line ending at the grasp
+// position) and the grasp suggestions in a separate colour.
+//
+// Picking: PickPoint() returns the index of the MODEL point under a display pixel (vtkPointPicker
+// restricted to the points actor, so frustums, planes and grippers are never picked), or -1.
+// Display coordinates are VTK's: pixels from the bottom-left corner of the render window.
+//
+// The scene only builds actors; the caller owns the render window and calls Render().
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include <vtkSmartPointer.h>
+#include <Eigen/Core>
+
+#include "io/model.h"
+#include "modeling/grasp/grasp.h"
+
+class vtkActor;
+class vtkAxesActor;
+class vtkPointPicker;
+class vtkPolyData;
+class vtkRenderer;
+
+namespace aerograsp {
+
+enum class PointColoring { kImage, kObservations };
+
+class ModelScene {
+ public:
+  ModelScene();
+  ~ModelScene();
+
+  vtkRenderer* renderer() const;
+
+  // Replaces the model (points, cameras, bounding box); grasps are set separately.
+  void SetModel(const Model& model);
+  void Clear();
+  bool has_model() const { return num_points_ > 0; }
+
+  // Grippers for `grasps`; `selected` (index, -1 = none) is drawn highlighted.
+  void SetGrasps(const std::vector<Grasp>& grasps, int selected, const GripperOptions& gripper);
+  // Suggestions, drawn translucent orange; `highlighted` (-1 = none) opaque.
+  void SetSuggestions(const std::vector<Grasp>& suggestions, int highlighted,
+                      const GripperOptions& gripper);
+
+  void SetColoring(PointColoring coloring);
+  PointColoring coloring() const { return coloring_; }
+  void SetPointSize(double pixels);
+  double point_size() const { return point_size_; }
+  void SetShowCameras(bool show);
+  void SetShowPlane(bool show);
+  // Frustum size of the modeling cameras, m.
+  void SetFrustumDepth(double depth_m);
+
+  // Looks at the bounding box from the front, above (35 deg elevation), whole model in view.
+  void ResetView();
+
+  // Index of the model point under display pixel (x, y), -1 when none is within a few pixels.
+  int PickPoint(double display_x, double display_y) const;
+  // Display coordinates of a point in the object frame (for tests and overlays).
+  Eigen::Vector2d WorldToDisplay(const Eigen::Vector3d& point_in_object) const;
+
+  // Counts for tests: drawn points, frustums, grasp grippers, suggestion grippers.
+  int num_points() const { return num_points_; }
+  int num_frustums() const { return num_frustums_; }
+  int num_grasp_actors() const { return static_cast<int>(grasp_actors_.size()); }
+  int num_suggestion_actors() const { return static_cast<int>(suggestion_actors_.size()); }
+
+ private:
+  void UpdateColors();
+  std::vector<vtkSmartPointer<vtkActor>> MakeGrippers(
+      const std::vector<Grasp>& grasps, int highlighted, const GripperOptions& gripper,
+      const std::array<double, 3>& color, const std::array<double, 3>& highlight, double opacity);
+
+  vtkSmartPointer<vtkRenderer> renderer_;
+  vtkSmartPointer<vtkPolyData> points_data_;
+  vtkSmartPointer<vtkActor> points_actor_;
+  vtkSmartPointer<vtkActor> cameras_actor_;
+  vtkSmartPointer<vtkActor> bbox_actor_;
+  vtkSmartPointer<vtkActor> plane_actor_;
+  vtkSmartPointer<vtkAxesActor> axes_actor_;
+  vtkSmartPointer<vtkPointPicker> picker_;
+  std::vector<vtkSmartPointer<vtkActor>> grasp_actors_;
+  std::vector<vtkSmartPointer<vtkActor>> suggestion_actors_;
+
+  std::vector<std::array<uint8_t, 3>> image_colors_;
+  std::vector<uint32_t> observation_counts_;
+  std::vector<Eigen::Matrix4d> cam_from_object_;
+  PinholeCamera camera_;
+  Eigen::Vector3d bbox_min_ = Eigen::Vector3d::Zero(), bbox_max_ = Eigen::Vector3d::Zero();
+  PointColoring coloring_ = PointColoring::kImage;
+  double point_size_ = 4;
+  double frustum_depth_m_ = 0.04;
+  int num_points_ = 0;
+  int num_frustums_ = 0;
+  void BuildFrustums();
+};
+
+// Keeps the model points inside the axis-aligned box [min, max] (object frame) and drops the
+// rest with their descriptors and observations (indices renumbered); the bounding box becomes
+// that of the kept points. Returns the number of points removed. Throws Error when no point would
+// remain.
+size_t CropModelToBox(Model* model, const Eigen::Vector3d& min_in_object,
+                      const Eigen::Vector3d& max_in_object);
+
+}  // namespace aerograsp
