@@ -3,8 +3,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
+#include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 
 #include "app/cli_options.h"
@@ -19,8 +21,87 @@
 namespace aerograsp {
 namespace {
 
+// Ground truth of a rendered capture (gt.json from `aerograsp synth`), to score detections.
+struct GroundTruth {
+  struct Frame {
+    Eigen::Matrix4d left_from_object = Eigen::Matrix4d::Identity();
+    bool present = false;
+  };
+  std::map<std::string, Frame> frames;
+  Eigen::Vector3d centre_in_object = Eigen::Vector3d::Zero();  // Centre of the object's box.
+};
+
+GroundTruth ReadGroundTruth(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open the ground truth");
+  nlohmann::json j;
+  try {
+    in >> j;
+    GroundTruth gt;
+    const auto& object = j.at("object");
+    const double height = object.contains("size_m") ? object.at("size_m").at(2).get<double>()
+                                                    : object.at("height_m").get<double>();
+    gt.centre_in_object = Eigen::Vector3d(0, 0, 0.5 * height);
+    for (const auto& f : j.at("frames")) {
+      GroundTruth::Frame frame;
+      frame.present = f.at("object_present").get<bool>();
+      const auto& T = f.at("T_left_from_object");
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) frame.left_from_object(r, c) = T.at(r).at(c).get<double>();
+      gt.frames[f.at("name").get<std::string>()] = frame;
+    }
+    return gt;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": not a ground-truth file (" + e.what() + ")");
+  }
+}
+
+// Scores of one model over a capture against its ground truth. The rotation error is taken up
+// to a half turn about the object's z axis, the symmetry a model's x axis cannot resolve.
+struct Score {
+  int present = 0, found_present = 0, absent = 0, found_absent = 0;
+  std::vector<double> centre_mm, rotation_deg;
+
+  void Add(const GroundTruth& gt, const GroundTruth::Frame& f, const Detection& d) {
+    if (!f.present) {
+      ++absent;
+      found_absent += d.found;
+      return;
+    }
+    ++present;
+    if (!d.found) return;
+    ++found_present;
+    const Eigen::Vector3d c_det = (d.camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
+    const Eigen::Vector3d c_gt = (f.left_from_object * gt.centre_in_object.homogeneous()).head<3>();
+    centre_mm.push_back(1000.0 * (c_det - c_gt).norm());
+    const Eigen::Matrix3d R = f.left_from_object.topLeftCorner<3, 3>().transpose() *
+                              d.camera_from_object.topLeftCorner<3, 3>();
+    const Eigen::Matrix3d half_turn = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    const double a = Eigen::AngleAxisd(R).angle(), b = Eigen::AngleAxisd(half_turn * R).angle();
+    rotation_deg.push_back(std::min(a, b) * 180.0 / M_PI);
+  }
+  static double Median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  }
+  static double Max(const std::vector<double>& v) {
+    return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+  }
+  nlohmann::json Json() const {
+    return {{"frames_with_object", present},
+            {"found", found_present},
+            {"detection_rate", present ? double(found_present) / present : 0.0},
+            {"frames_without_object", absent},
+            {"false_detections", found_absent},
+            {"centre_error_mm", {{"median", Median(centre_mm)}, {"max", Max(centre_mm)}}},
+            {"rotation_error_deg", {{"median", Median(rotation_deg)}, {"max", Max(rotation_deg)}}}};
+  }
+};
+
 struct DetectState {
   std::vector<std::string> inputs;  // MODEL... CAPTURE
+  std::string ground_truth;
   std::string output;
   std::string annotate;
   bool no_window = false;
@@ -54,6 +135,9 @@ int RunDetect(DetectState& s, CommandContext& context) {
   BeginStage(progress, "detect", capture->size());
   std::vector<int> found(models.size(), 0);
   double total_ms = 0;
+  GroundTruth gt;
+  if (!s.ground_truth.empty()) gt = ReadGroundTruth(s.ground_truth);
+  std::vector<Score> scores(models.size());
   for (size_t i = 0; i < capture->size(); ++i) {
     CheckCancelled(progress);
     const StereoFrame frame = capture->Read(i);
@@ -62,6 +146,13 @@ int RunDetect(DetectState& s, CommandContext& context) {
     for (size_t m = 0; m < result.detections.size(); ++m) {
       const Detection& d = result.detections[m];
       found[m] += d.found;
+      if (!s.ground_truth.empty()) {
+        auto it = gt.frames.find(frame.name);
+        if (it == gt.frames.end()) {
+          throw Error(s.ground_truth + ": no ground truth for frame " + frame.name);
+        }
+        scores[m].Add(gt, it->second, d);
+      }
       nlohmann::json line = DetectionToJson(d, frame.name);
       line["time_ms"]["rectify"] = result.rectify_ms;
       line["time_ms"]["frame"] = result.total_ms;
@@ -93,7 +184,25 @@ int RunDetect(DetectState& s, CommandContext& context) {
   for (size_t m = 0; m < models.size(); ++m) {
     text << "  " << models[m].name << ": found in " << found[m] << " / " << capture->size()
          << " frames\n";
-    summary["models"].push_back({{"name", models[m].name}, {"found_frames", found[m]}});
+    nlohmann::json entry = {{"name", models[m].name}, {"found_frames", found[m]}};
+    if (!s.ground_truth.empty()) {
+      const nlohmann::json sc = scores[m].Json();
+      entry["ground_truth"] = sc;
+      char buf[512];
+      std::snprintf(buf, sizeof(buf),
+                    "    against %s: detection rate %.1f %% (%d of %d frames with the object), "
+                    "%d false detections in %d frames without it\n"
+                    "    centre error median %.2f mm, max %.2f mm; rotation error median %.2f deg, "
+                    "max %.2f deg\n",
+                    s.ground_truth.c_str(), 100.0 * sc["detection_rate"].get<double>(),
+                    scores[m].found_present, scores[m].present, scores[m].found_absent,
+                    scores[m].absent, sc["centre_error_mm"]["median"].get<double>(),
+                    sc["centre_error_mm"]["max"].get<double>(),
+                    sc["rotation_error_deg"]["median"].get<double>(),
+                    sc["rotation_error_deg"]["max"].get<double>());
+      text << buf;
+    }
+    summary["models"].push_back(entry);
   }
   if (!s.output.empty()) text << "wrote " << s.output << "\n";
   if (s.output.empty() && !context.flags().json) std::cout << lines.str();
@@ -115,6 +224,8 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
                   "Write the JSON lines to FILE.jsonl (default: print them on stdout)");
   cmd->add_option("--annotate", state->annotate,
                   "Write each frame, annotated as the paper's Figure 6, to DIR");
+  cmd->add_option("--ground-truth", state->ground_truth,
+                  "Score against a rendered capture's gt.json: detection rate, pose errors");
   cmd->add_flag("--no-window", state->no_window,
                 "Search the whole frame every time (no moving window)");
   state->capture.Register(&state->registry);
