@@ -152,8 +152,8 @@ bool FeatureOptions::Check(std::string* error) const {
 
 void FeatureOptions::Register(OptionRegistry* r) {
   r->Add("features.type", &type,
-         "Feature type DETECTOR+DESCRIPTOR (detectors: fast, gftt, orb, sift, akaze, brisk, ...; "
-         "descriptors: orb, sift, akaze, brisk, ...)");
+         "Feature type DETECTOR+DESCRIPTOR (detectors: fast, gftt, orb, sift, akaze, brisk, surf, "
+         "surf_upright; descriptors: orb, sift, akaze, brisk, brief, daisy, surf, surf_upright)");
   r->Add("features.max_features", &max_features, "Most keypoints kept per image").Min(10);
   r->Add("features.grid_cells", &grid_cells, "Grid columns for the spatially even selection")
       .Range(1, 64);
