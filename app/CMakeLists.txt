@@ -15,8 +15,13 @@ add_executable(aerograsp
   bench_pnp.cc
   bench_features.cc
   bench_build.cc
+  cmd_grasp.cc
 )
-target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_synth CLI11::CLI11)
+target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_grasp aerograsp_synth CLI11::CLI11)
 target_include_directories(aerograsp PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(aerograsp PRIVATE ${AEROGRASP_WARNINGS})
 install(TARGETS aerograsp RUNTIME DESTINATION bin)
+
+if(AEROGRASP_BUILD_GUI)
+  add_subdirectory(studio)
+endif()

@@ -54,5 +54,6 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run);
 void RegisterBuildCommand(CLI::App& app, RunFunction* run);
 void RegisterBatchCommand(CLI::App& app, RunFunction* run);
 void RegisterBenchCommand(CLI::App& app, RunFunction* run);
+void RegisterGraspCommand(CLI::App& app, RunFunction* run);
 
 }  // namespace aerograsp

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
       RegisterBatchCommand,
       RegisterDetectCommand,
       RegisterBenchCommand,
+      RegisterGraspCommand,
   };
   for (RegisterFunction reg : commands) reg(app, &run);
 

@@ -294,15 +294,17 @@ void ModelScene::ResetView() {
   const Eigen::Vector3d centre = 0.5 * (bbox_min_ + bbox_max_);
   const double radius = std::max(0.05, 0.5 * (bbox_max_ - bbox_min_).norm());
   const double elevation = 35.0 * M_PI / 180.0, azimuth = -60.0 * M_PI / 180.0;
-  const double distance = 3.2 * radius;
-  const Eigen::Vector3d eye =
-      centre + distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
-                                          std::cos(elevation) * std::sin(azimuth),
-                                          std::sin(elevation));
+  const Eigen::Vector3d direction(std::cos(elevation) * std::cos(azimuth),
+                                  std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
   camera->SetFocalPoint(centre.data());
+  const Eigen::Vector3d eye = centre + radius * direction;
   camera->SetPosition(eye.data());
   camera->SetViewUp(0, 0, 1);
   camera->SetViewAngle(30);
+  // Fit a sphere 1.6 times the bounding box's around the centre, keeping the direction.
+  const double r = 1.6 * radius;
+  renderer_->ResetCamera(centre.x() - r, centre.x() + r, centre.y() - r, centre.y() + r,
+                         centre.z() - r, centre.z() + r);
   renderer_->ResetCameraClippingRange();
 }
 

@@ -98,7 +98,7 @@ class ModelScene {
   PinholeCamera camera_;
   Eigen::Vector3d bbox_min_ = Eigen::Vector3d::Zero(), bbox_max_ = Eigen::Vector3d::Zero();
   PointColoring coloring_ = PointColoring::kImage;
-  double point_size_ = 4;
+  double point_size_ = 5;
   double frustum_depth_m_ = 0.04;
   int num_points_ = 0;
   int num_frustums_ = 0;

@@ -1,0 +1,42 @@
+// A form generated from an OptionRegistry (io/options.h): one section per group ("build",
+// "features", "stereo", ...), one row per entry with the widget its kind calls for (check box,
+// spin box, text field, combo box), the entry's help and default as tooltip. There is no second
+// list of option names: the rows are the registry's entries, in registration order.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <QWidget>
+
+#include "io/options.h"
+
+namespace aerograsp {
+
+class OptionsForm : public QWidget {
+ public:
+  // `registry` must outlive the form.
+  explicit OptionsForm(OptionRegistry* registry, QWidget* parent = nullptr);
+
+  // Widgets -> registry targets (OptionRegistry::SetFromText). On a bad value returns false with
+  // the registry's message (it names the option) and leaves the remaining entries unchanged.
+  bool Apply(std::string* error);
+  // Registry targets -> widgets.
+  void Refresh();
+  // JSON config files (OptionRegistry::SaveFile/LoadFile), through the widgets.
+  bool SaveFile(const std::string& path, std::string* error);
+  bool LoadFile(const std::string& path, std::string* error);
+
+  // The widget of an entry (tests).
+  QWidget* FieldWidget(const std::string& name) const;
+  // Sets a field's text as a user would type it (tests).
+  void SetFieldText(const std::string& name, const std::string& text);
+  int num_rows() const { return static_cast<int>(fields_.size()); }
+
+ private:
+  std::string FieldText(size_t i) const;
+  OptionRegistry* registry_;
+  std::vector<QWidget*> fields_;  // One per registry entry, same order.
+};
+
+}  // namespace aerograsp

@@ -1,0 +1,240 @@
+// aerograsp-studio's main window: import a stereo capture, build the model, place grasps in the 3D
+// view, check the model against a test capture and export it for the drone.
+//
+// Layout: the 3D view (viewer/scene.h in a QVTKOpenGLNativeWidget) in the centre with a toolbar
+// (colouring, point size, cameras, plane, reset view, place-grasp mode, crop box); on the right a
+// tab widget:
+//   Capture  frame thumbnails, the rectified pair of the selected frame with its stable stereo
+//            features (modeling/runtime/stereo_features.h), the calibration summary; a capture
+//            that cannot be opened shows Capture::Open's message (the command line's).
+//   Build    the form of every `aerograsp build` option generated from BuildOptions::Register
+//            (options_form.h), Build/Cancel, a progress bar per stage and the log. The build runs
+//            in a worker thread; Cancel calls Progress::RequestCancel.
+//   Grasps   the model's grasps as an editable table (name, position, approach, closing, opening;
+//            edits are checked with MakeGrasp), delete, and the suggestions (modeling/grasp) with
+//            their scores, each accepted with one click.
+//   Verify   a test capture run through the online detector (modeling/runtime/detector.h) in a
+//            worker thread: each frame with its Figure-6 overlay, x/y/z of the pose over the
+//            frames, inliers and timing per frame, and the detection rate.
+// Every grasp edit (place, table edit, rename, delete, accept, crop) is one QUndoCommand; after
+// each edit the model is autosaved (autosave_path()) and offered back at the next start when the
+// studio ended without saving.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <QMainWindow>
+#include <QString>
+
+#include "io/capture.h"
+#include "io/model.h"
+#include "modeling/build.h"
+#include "modeling/grasp/grasp.h"
+#include "modeling/runtime/detector.h"
+
+class QLabel;
+class QListWidget;
+class QPlainTextEdit;
+class QPushButton;
+class QTabWidget;
+class QTableWidget;
+class QUndoStack;
+class QVBoxLayout;
+class QVTKOpenGLNativeWidget;
+class QComboBox;
+class QDoubleSpinBox;
+class QAction;
+class vtkBoxWidget2;
+class vtkGenericOpenGLRenderWindow;
+
+namespace aerograsp {
+
+class ModelScene;
+class OptionsForm;
+class QtProgress;
+class PosePlot;
+
+struct StudioSettings {
+  bool ask_restore_autosave = true;  // Offer an autosave back at start (off in tests).
+  bool show_dialogs = true;          // Error message boxes (off in tests: errors go to the log).
+  QString autosave_path;             // Empty = the platform's app data folder.
+};
+
+class StudioWindow : public QMainWindow {
+  Q_OBJECT
+
+ public:
+  explicit StudioWindow(const StudioSettings& settings = StudioSettings(),
+                        QWidget* parent = nullptr);
+  ~StudioWindow() override;
+
+  // Opens a capture folder (or side-by-side video). On failure returns false with Capture::Open's
+  // message in *error (also shown in the Capture tab).
+  bool OpenCapture(const QString& path, QString* error);
+  // Opens a model file (.agm).
+  bool OpenModel(const QString& path, QString* error);
+  // Opens either (a path ending in .agm is a model).
+  bool OpenPath(const QString& path, QString* error);
+
+  // Starts building the open capture with the Build form's options (returns false with a message
+  // when there is no capture, a build runs already or the form has a bad value).
+  bool StartBuild(QString* error);
+  void CancelBuild();
+  bool building() const;
+  // Waits (processing events) until the build ended; false on timeout.
+  bool WaitForBuild(int timeout_ms);
+  const QString& last_build_message() const { return last_build_message_; }
+
+  // Place-grasp mode: a left click (without drag) on a model point adds a grasp there.
+  void SetPlaceGraspMode(bool on);
+  // What a click at widget pixel `pos` of the 3D view does in place mode; returns the grasp index
+  // or -1 when no model point is under the cursor.
+  int PlaceGraspAt(const QPoint& widget_pos);
+
+  // Grasp edits, each one undo step. `grasp` is checked (MakeGrasp/Validate); errors -> false.
+  bool AddGraspEdit(const Grasp& grasp, QString* error);
+  bool ReplaceGraspEdit(int index, const Grasp& grasp, QString* error);
+  bool RemoveGraspEdit(int index);
+  // Crops the model to the box (object frame), one undo step.
+  bool CropEdit(const Eigen::Vector3d& min_in_object, const Eigen::Vector3d& max_in_object,
+                QString* error);
+
+  // Grasp suggestions for the current model with the Grasps tab's gripper/friction settings.
+  bool SuggestGraspsNow(QString* error);
+  const std::vector<GraspSuggestion>& suggestions() const { return suggestions_; }
+  bool AcceptSuggestion(int index, QString* error);
+
+  // Runs the detector on a test capture (worker thread) / waits for it.
+  bool StartVerify(const QString& capture_path, QString* error);
+  bool WaitForVerify(int timeout_ms);
+  int verify_frames() const { return static_cast<int>(verify_results_.size()); }
+  int verify_found() const;
+
+  bool SaveModel(const QString& path, QString* error);
+  bool ExportModel(const QString& kind, const QString& path, QString* error);  // ply|colmap|json
+
+  // Renders the whole window to a PNG.
+  bool SaveScreenshot(const QString& path, QString* error);
+
+  const Model& model() const { return model_; }
+  bool has_model() const { return has_model_; }
+  ModelScene* scene() const { return scene_.get(); }
+  QVTKOpenGLNativeWidget* view() const { return view_; }
+  QUndoStack* undo_stack() const { return undo_; }
+  OptionsForm* build_form() const { return build_form_; }
+  QTabWidget* tabs() const { return tabs_; }
+  const std::vector<std::string>& frame_names() const { return frame_names_; }
+  QString autosave_path() const;
+  // Renders the 3D view now.
+  void RenderView();
+
+  // Replaces the whole grasp list (used by the undo commands).
+  void SetGraspsInternal(const std::vector<Grasp>& grasps);
+  // Replaces the whole model (crop undo).
+  void SetModelInternal(const Model& model, bool reset_view);
+
+ signals:
+  void buildFinished(bool ok, const QString& message);
+  void verifyFinished(bool ok, const QString& message);
+
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+  void closeEvent(QCloseEvent* event) override;
+  void dragEnterEvent(QDragEnterEvent* event) override;
+  void dropEvent(QDropEvent* event) override;
+
+ private:
+  void BuildMenus();
+  QWidget* BuildCaptureTab();
+  QWidget* BuildBuildTab();
+  QWidget* BuildGraspTab();
+  QWidget* BuildVerifyTab();
+  void ShowFramePair(int index);
+  void RefreshGraspTable();
+  void OnGraspCellChanged(int row, int column);
+  void RefreshSuggestionTable();
+  void OnBuildDone();
+  void OnVerifyDone();
+  void ShowVerifyFrame(int index);
+  void Log(const QString& text);
+  void Fail(const QString& title, const QString& message);
+  void WriteAutosave();
+  void ClearAutosave();
+  void OfferAutosave();
+  void AddRecent(const QString& path);
+  void RefreshRecentMenu();
+  void UpdateTitle();
+  void ToggleCropBox(bool on);
+  void ApplyCropBox();
+
+  StudioSettings settings_;
+  std::unique_ptr<ModelScene> scene_;
+  QVTKOpenGLNativeWidget* view_ = nullptr;
+  vtkGenericOpenGLRenderWindow* render_window_ = nullptr;
+  vtkBoxWidget2* box_widget_ = nullptr;
+  QTabWidget* tabs_ = nullptr;
+  QUndoStack* undo_ = nullptr;
+
+  // Capture tab.
+  QListWidget* thumbnails_ = nullptr;
+  QLabel* pair_view_ = nullptr;
+  QLabel* pair_caption_ = nullptr;
+  QPlainTextEdit* calibration_text_ = nullptr;
+  // Build tab.
+  OptionsForm* build_form_ = nullptr;
+  QPushButton* build_button_ = nullptr;
+  QPushButton* cancel_button_ = nullptr;
+  QVBoxLayout* stage_layout_ = nullptr;
+  QPlainTextEdit* log_ = nullptr;
+  // Grasps tab.
+  QTableWidget* grasp_table_ = nullptr;
+  QTableWidget* suggestion_table_ = nullptr;
+  QDoubleSpinBox* gripper_width_ = nullptr;
+  QDoubleSpinBox* friction_ = nullptr;
+  QDoubleSpinBox* new_grasp_width_ = nullptr;
+  bool filling_table_ = false;
+  // Verify tab.
+  QListWidget* verify_list_ = nullptr;
+  QLabel* verify_view_ = nullptr;
+  QLabel* verify_stats_ = nullptr;
+  PosePlot* pose_plot_ = nullptr;
+  // Menus.
+  QMenu* recent_menu_ = nullptr;
+  QAction* place_action_ = nullptr;
+  QAction* crop_action_ = nullptr;
+
+  std::unique_ptr<Capture> capture_;
+  std::vector<std::string> frame_names_;
+  BuildOptions build_options_;
+  std::unique_ptr<OptionRegistry> build_registry_;
+  Model model_;
+  bool has_model_ = false;
+  QString model_path_;
+  bool dirty_ = false;
+  int selected_grasp_ = -1;
+  std::vector<GraspSuggestion> suggestions_;
+  GraspSuggestOptions suggest_options_;
+
+  struct Worker;
+  std::unique_ptr<Worker> build_worker_;
+  QtProgress* build_progress_ = nullptr;
+  QString last_build_message_;
+
+  struct VerifyFrame {
+    std::string name;
+    Detection detection;
+    double total_ms = 0;
+  };
+  std::unique_ptr<Worker> verify_worker_;
+  std::vector<VerifyFrame> verify_results_;
+  std::unique_ptr<Capture> verify_capture_;
+  std::unique_ptr<RectifiedStereo> verify_rectified_;
+  QString verify_message_;
+
+  QPoint press_pos_;
+  bool press_active_ = false;
+};
+
+}  // namespace aerograsp
