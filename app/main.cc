@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", flags.quiet, "No progress and no human-readable summary");
   app.add_flag("--json", flags.json, "Print a machine-readable JSON summary on stdout");
   app.set_version_flag("--version", AEROGRASP_VERSION);
+  // Global flags may also follow the subcommand (`aerograsp build ... --json`).
+  app.fallthrough();
 
   RunFunction run;
   const RegisterFunction commands[] = {
