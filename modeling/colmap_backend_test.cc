@@ -1,0 +1,399 @@
+// The COLMAP backend against rendered ground truth, its failure modes, and COLMAP workspaces in
+// and out. Needs the `colmap` program (scripts/setup.sh installs it); skips clearly without it.
+#include "modeling/colmap_backend.h"
+
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include <gtest/gtest.h>
+
+#include "io/error.h"
+#include "io/model_io.h"
+#include "io/rectify.h"
+#include "modeling/build.h"
+#include "modeling/colmap_database.h"
+#include "modeling/colmap_io.h"
+#include "modeling/synth/synth.h"
+
+namespace aerograsp {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool HaveColmap() {
+  try {
+    ResolveColmapProgram("colmap");
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+#define REQUIRE_COLMAP()                                                   \
+  if (!HaveColmap())                                                       \
+  GTEST_SKIP() << "the colmap program is not installed (scripts/setup.sh " \
+                  "installs Debian's colmap)"
+
+struct OrbitFixture {
+  std::string dir;
+  std::unique_ptr<SynthRenderer> renderer;
+  std::unique_ptr<Capture> capture;
+};
+
+// A 32-frame 1280x720 orbit, rendered once for the whole binary. (Smaller orbits miss the
+// bounds with either backend: 24 frames give 2.2-2.4 mm trajectory RMS, and 960x540 renders
+// about 0.3 % scale error even for the Ceres backend.)
+const OrbitFixture& Orbit() {
+  static OrbitFixture* f = [] {
+    auto* fx = new OrbitFixture;
+    SynthOptions o;
+    o.kind = "model";
+    // AEROGRASP_COLMAP_TEST_FRAMES / _WIDTH render other orbits (for measurements by hand).
+    const char* frames = std::getenv("AEROGRASP_COLMAP_TEST_FRAMES");
+    const char* width = std::getenv("AEROGRASP_COLMAP_TEST_WIDTH");
+    o.frames = frames ? std::atoi(frames) : 32;
+    o.width = width ? std::atoi(width) : 1280;
+    o.height = o.width * 9 / 16;
+    fx->dir = testing::TempDir() + "/aerograsp_colmap_test_orbit";
+    std::filesystem::remove_all(fx->dir);
+    RenderSynthCapture(o, fx->dir, true, nullptr);
+    fx->renderer = std::make_unique<SynthRenderer>(o);
+    fx->capture = Capture::Open(fx->dir);
+    return fx;
+  }();
+  return *f;
+}
+
+// The Ceres backend's model of the orbit, built once.
+const BuildResult& CeresOrbitModel() {
+  static const BuildResult* r =
+      new BuildResult(BuildModel(*Orbit().capture, BuildOptions(), nullptr));
+  return *r;
+}
+
+Eigen::Isometry3d ToIso(const cv::Matx44d& m) {
+  Eigen::Matrix4d e;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) e(r, c) = m(r, c);
+  return Eigen::Isometry3d(e);
+}
+
+struct Accuracy {
+  double trajectory_rms_m = 0;
+  double scale_error = 0;
+  double median_surface_m = 0;
+};
+
+// The measurement of modeling/build_test.cc: camera centres against the truth after a rigid fit
+// (RMS) and a similarity fit (scale), model points against the true surface (median).
+Accuracy Measure(const OrbitFixture& f, const BuildResult& r, const std::string& label) {
+  const RectifiedStereo rect = RectifiedStereo::Compute(f.capture->calibration());
+  const Eigen::Isometry3d left_from_rect = ToIso(rect.LeftFromLeftRect());
+  std::vector<Eigen::Vector3d> ours, truth;
+  for (size_t k = 0; k < r.cam_from_world.size(); ++k) {
+    ours.push_back((left_from_rect * r.cam_from_world[k]).inverse().translation());
+    truth.push_back(f.renderer->frame(static_cast<size_t>(r.frame_indices[k]))
+                        .left_from_object.inverse()
+                        .translation());
+  }
+  Accuracy a;
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  double s = 1;
+  EXPECT_TRUE(FitSimilarity(ours, truth, false, &R, &t, &s));
+  double sum = 0;
+  for (size_t k = 0; k < ours.size(); ++k) sum += (R * ours[k] + t - truth[k]).squaredNorm();
+  a.trajectory_rms_m = std::sqrt(sum / static_cast<double>(ours.size()));
+  FitSimilarity(ours, truth, true, &R, &t, &s);
+  a.scale_error = std::abs(s - 1.0);
+  const Eigen::Isometry3d gt_object_from_world =
+      f.renderer->frame(static_cast<size_t>(r.frame_indices[0])).left_from_object.inverse() *
+      left_from_rect * r.cam_from_world[0];
+  const Eigen::Isometry3d world_from_object = r.object_from_world.inverse();
+  std::vector<double> dist;
+  for (const auto& p : r.model.points_in_object) {
+    dist.push_back(DistanceToObjectSurface(
+        f.renderer->object(), gt_object_from_world * (world_from_object * p.cast<double>())));
+  }
+  std::sort(dist.begin(), dist.end());
+  a.median_surface_m = dist.empty() ? 1.0 : dist[dist.size() / 2];
+  std::printf(
+      "%-28s trajectory rms %.3f mm, scale error %.4f %%, surface median %.3f mm, "
+      "%zu points, %zu frames, bundle stage %.2f s\n",
+      label.c_str(), 1e3 * a.trajectory_rms_m, 100 * a.scale_error, 1e3 * a.median_surface_m,
+      r.model.num_points(), r.cam_from_world.size(),
+      r.summary["time_s"]["bundle_adjustment"].get<double>());
+  return a;
+}
+
+void ExpectCeresBounds(const Accuracy& a) {
+  EXPECT_LT(a.trajectory_rms_m, 0.002);
+  EXPECT_LT(a.scale_error, 0.003);
+  EXPECT_LT(a.median_surface_m, 0.001);
+}
+
+BuildOptions ColmapBuild(const std::string& mode, bool rig) {
+  BuildOptions o;
+  o.backend = "colmap";
+  o.colmap.mode = mode;
+  o.colmap.rig = rig;
+  return o;
+}
+
+std::string WriteScript(const std::string& name, const std::string& body) {
+  const std::string path = testing::TempDir() + "/" + name;
+  std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
+  chmod(path.c_str(), 0755);
+  return path;
+}
+
+std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
+  REQUIRE_COLMAP();
+  const OrbitFixture& f = Orbit();
+  BuildOptions o = ColmapBuild("triangulate", true);
+  o.colmap.workspace = testing::TempDir() + "/aerograsp_colmap_test_ws";
+  fs::remove_all(o.colmap.workspace);
+  const BuildResult r = BuildModel(*f.capture, o, nullptr);
+  const nlohmann::json& report = r.summary["backend"]["report"];
+  const size_t n = f.renderer->size();
+  EXPECT_EQ(report["frames_registered"].get<size_t>(), n);
+  EXPECT_EQ(r.cam_from_world.size(), n);
+  const Accuracy a = Measure(f, r, "colmap triangulate + rig");
+  ExpectCeresBounds(a);
+  EXPECT_GT(r.model.num_points(), 200u);
+  EXPECT_LT(r.summary["bundle_adjustment"]["rms_after_px"].get<double>(), 1.0);
+  // The kept workspace holds COLMAP's inputs, outputs and logs.
+  const fs::path ws(o.colmap.workspace);
+  EXPECT_TRUE(fs::exists(ws / "database.db"));
+  EXPECT_TRUE(fs::exists(ws / "images/left/000000.png"));
+  EXPECT_TRUE(fs::exists(ws / "images/right" / f.renderer->frame(n - 1).name));
+  EXPECT_TRUE(fs::exists(ws / "sparse/adjusted/points3D.bin"));
+  EXPECT_TRUE(fs::exists(ws / "logs/point_triangulator.log"));
+  EXPECT_TRUE(fs::exists(ws / "logs/rig_bundle_adjuster.log"));
+  // Keypoint index = stable-feature index, in COLMAP's pixel convention.
+  EXPECT_EQ(ColmapDatabase::CountRows((ws / "database.db").string(), "images"),
+            static_cast<int64_t>(2 * n));
+  EXPECT_EQ(ColmapDatabase::CountRows((ws / "database.db").string(), "cameras"), 2);
+  const ColmapReconstruction rec = ReadColmapModel((ws / "sparse/adjusted").string());
+  EXPECT_EQ(rec.images.size(), 2 * n);
+  const auto& cam = rec.cameras.at(1);
+  EXPECT_EQ(ColmapCameraModelName(cam.model_id), "PINHOLE");
+  EXPECT_NEAR(cam.params[2], r.model.camera.cx + 0.5, 1e-9) << "intrinsics held fixed";
+  EXPECT_NEAR(cam.params[0], r.model.camera.f, 1e-9) << "intrinsics held fixed";
+}
+
+TEST(ColmapBackend, MapperWithRigMeetsTheCeresBounds) {
+  // COLMAP's own incremental mapper on our matches, scaled by the SVD fit, then the rig fixed.
+  REQUIRE_COLMAP();
+  const OrbitFixture& f = Orbit();
+  const BuildResult r = BuildModel(*f.capture, ColmapBuild("mapper", true), nullptr);
+  EXPECT_EQ(r.cam_from_world.size(), f.renderer->size());
+  ExpectCeresBounds(Measure(f, r, "colmap mapper + rig"));
+  const nlohmann::json& report = r.summary["backend"]["report"];
+  EXPECT_NEAR(report["stereo_check_scale"].get<double>(), 1.0, 0.01);
+}
+
+TEST(ColmapBackend, CeresReference) {
+  // The in-process backend on the same capture, for the side-by-side numbers in the log.
+  const OrbitFixture& f = Orbit();
+  ExpectCeresBounds(Measure(f, CeresOrbitModel(), "ceres stereo"));
+}
+
+TEST(ColmapBackend, MissingProgramIsAClearError) {
+  const OrbitFixture& f = Orbit();
+  BuildOptions o = ColmapBuild("triangulate", true);
+  o.colmap.program = "/nonexistent/bin/colmap";
+  const std::string msg = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
+  EXPECT_NE(msg.find("/nonexistent/bin/colmap"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("does not exist"), std::string::npos) << msg;
+  o.colmap.program = "no-such-colmap-program";
+  const std::string msg2 = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
+  EXPECT_NE(msg2.find("not found on PATH"), std::string::npos) << msg2;
+}
+
+TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
+  const OrbitFixture& f = Orbit();
+  BuildOptions o = ColmapBuild("triangulate", true);
+  o.colmap.program =
+      WriteScript("fake_colmap_fail", "echo \"fake colmap: $1 cannot run\" >&2\nexit 1");
+  o.frame_step = 2;  // Enough tracks to reach COLMAP, in half the time.
+  const std::string msg = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
+  EXPECT_NE(msg.find("COLMAP point_triangulator failed (exit status 1)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("fake colmap: point_triangulator cannot run"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("workspace kept"), std::string::npos) << msg;
+  // A program that succeeds without writing anything: no model either.
+  o.colmap.program = WriteScript("fake_colmap_silent", "exit 0");
+  const std::string msg2 = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
+  EXPECT_NE(msg2.find("wrote no model"), std::string::npos) << msg2;
+}
+
+TEST(ColmapBackend, CommandLineExitsNonZeroAndWritesNoModel) {
+  const char* bin = std::getenv("AEROGRASP_BIN");
+  if (!bin || !fs::exists(bin)) GTEST_SKIP() << "AEROGRASP_BIN (the aerograsp program) not built";
+  const OrbitFixture& f = Orbit();
+  const std::string out = testing::TempDir() + "/aerograsp_colmap_cli.agm";
+  const std::string fail = WriteScript("fake_colmap_fail_cli", "echo boom >&2\nexit 1");
+  const std::string err = testing::TempDir() + "/aerograsp_colmap_cli.err";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/nonexistent/colmap", "does not exist"},
+      {fail, "COLMAP point_triangulator failed (exit status 1)"}};
+  for (const auto& [program, expected] : cases) {
+    fs::remove(out);
+    const std::string cmd = std::string(bin) + " --quiet build " + f.dir + " -o " + out +
+                            " --backend colmap --build.frame_step 2 --colmap.program " + program +
+                            " 2>" + err;
+    const int status = std::system(cmd.c_str());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << cmd;
+    EXPECT_FALSE(fs::exists(out)) << "no half-written model after " << program;
+    std::ifstream in(err);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find(expected), std::string::npos) << text;
+  }
+}
+
+TEST(ColmapBackend, ImportedColmapPosesGiveAMetricModel) {
+  // A user's COLMAP model of the left images: true poses of the ORIGINAL left camera in an
+  // arbitrary world frame and scale (x 3.7), an OPENCV camera, no points. --from-colmap must
+  // recover the metric model.
+  const OrbitFixture& f = Orbit();
+  const std::string dir = testing::TempDir() + "/aerograsp_colmap_import";
+  fs::remove_all(dir);
+  ColmapReconstruction m;
+  const StereoCalibration& calib = f.capture->calibration();
+  ColmapCamera c;
+  c.id = 1;
+  c.model_id = static_cast<int>(ColmapCameraModel::kOpenCv);
+  c.width = calib.left.width;
+  c.height = calib.left.height;
+  c.params = {calib.left.fx, calib.left.fy, calib.left.cx + 0.5, calib.left.cy + 0.5};
+  for (size_t k = 0; k < 4; ++k) {
+    c.params.push_back(k < calib.left.distortion.size() ? calib.left.distortion[k] : 0.0);
+  }
+  m.cameras[1] = c;
+  Eigen::Isometry3d object_from_colmap = Eigen::Isometry3d::Identity();
+  object_from_colmap.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  object_from_colmap.translation() = Eigen::Vector3d(0.3, -1.2, 2.0);
+  const double colmap_units_per_metre = 3.7;
+  for (size_t i = 0; i < f.renderer->size(); ++i) {
+    ColmapImage im;
+    im.id = static_cast<uint32_t>(i + 1);
+    im.camera_id = 1;
+    im.name = f.capture->LeftImageName(i);
+    Eigen::Isometry3d cam_from_colmap = f.renderer->frame(i).left_from_object * object_from_colmap;
+    cam_from_colmap.translation() *= colmap_units_per_metre;
+    im.SetCamFromWorld(cam_from_colmap);
+    m.images[im.id] = im;
+  }
+  WriteColmapModelText(m, dir);
+  BuildOptions o;
+  o.backend = "colmap";
+  o.colmap.import_path = dir;
+  o.colmap.program = "/nonexistent/colmap";  // Nothing is run.
+  const BuildResult r = BuildModel(*f.capture, o, nullptr);
+  const nlohmann::json& report = r.summary["backend"]["report"];
+  EXPECT_EQ(report["import"]["frames_matched"].get<size_t>(), f.renderer->size());
+  EXPECT_NEAR(report["import"]["svd_scale"].get<double>(), 1 / colmap_units_per_metre,
+              0.01 / colmap_units_per_metre);
+  ExpectCeresBounds(Measure(f, r, "imported COLMAP poses"));
+}
+
+TEST(ColmapWorkspace, ExportOpensInColmap) {
+  REQUIRE_COLMAP();
+  const BuildResult& r = CeresOrbitModel();
+  const std::string model_path = testing::TempDir() + "/aerograsp_colmap_export.agm";
+  WriteModel(r.model, model_path);
+  const Model model = ReadModel(model_path);
+  const std::string dir = testing::TempDir() + "/aerograsp_colmap_export_ws";
+  fs::remove_all(dir);
+  const nlohmann::json summary = ExportColmapWorkspace(model, dir);
+  EXPECT_EQ(summary["images"].get<size_t>(), 2 * model.views.size());
+  EXPECT_TRUE(fs::exists(dir + "/images/left/" + model.views[0].name));
+  EXPECT_TRUE(fs::exists(dir + "/images/right/" + model.views.back().name));
+  // Keypoints are the observations in COLMAP's convention.
+  const auto kp = ColmapDatabase::ReadKeypoints(dir + "/database.db", 1);
+  ASSERT_FALSE(kp.empty());
+  const Observation* first = nullptr;
+  for (const auto& o : model.observations)
+    if (o.view == 0 && o.camera == 0) {
+      first = &o;
+      break;
+    }
+  ASSERT_NE(first, nullptr);
+  EXPECT_FLOAT_EQ(kp[0].x(), first->x + 0.5f);
+  EXPECT_FLOAT_EQ(kp[0].y(), first->y + 0.5f);
+
+  // COLMAP reads the sparse model: every image registered, every point, a small error.
+  const std::string log = testing::TempDir() + "/aerograsp_colmap_export_analyzer.log";
+  RunColmapCommand(ResolveColmapProgram("colmap"), "model_analyzer", {"--path", dir + "/sparse/0"},
+                   log, nullptr);
+  std::ifstream in(log);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::smatch match;
+  ASSERT_TRUE(std::regex_search(text, match, std::regex("Registered images: (\\d+)"))) << text;
+  EXPECT_EQ(std::stoul(match[1]), 2 * model.views.size());
+  ASSERT_TRUE(std::regex_search(text, match, std::regex("Points: (\\d+)"))) << text;
+  EXPECT_EQ(std::stoul(match[1]), model.num_points());
+  ASSERT_TRUE(std::regex_search(text, match, std::regex("Mean reprojection error: ([0-9.]+)")))
+      << text;
+  EXPECT_LT(std::stod(match[1]), 1.0);
+
+  // COLMAP's binary conversion reads back equal to the text model (the binary reader).
+  const std::string bin_dir = testing::TempDir() + "/aerograsp_colmap_export_bin";
+  fs::remove_all(bin_dir);
+  fs::create_directories(bin_dir);
+  RunColmapCommand(
+      ResolveColmapProgram("colmap"), "model_converter",
+      {"--input_path", dir + "/sparse/0", "--output_path", bin_dir, "--output_type", "BIN"}, log,
+      nullptr);
+  const ColmapReconstruction text_model = ReadColmapModelText(dir + "/sparse/0");
+  const ColmapReconstruction bin_model = ReadColmapModelBinary(bin_dir);
+  ASSERT_EQ(bin_model.points.size(), text_model.points.size());
+  ASSERT_EQ(bin_model.images.size(), text_model.images.size());
+  for (const auto& [id, p] : text_model.points) {
+    EXPECT_NEAR((bin_model.points.at(id).xyz - p.xyz).norm(), 0, 1e-12);
+    EXPECT_EQ(bin_model.points.at(id).track, p.track);
+  }
+  for (const auto& [id, im] : text_model.images) {
+    EXPECT_EQ(bin_model.images.at(id).name, im.name);
+    EXPECT_NEAR(
+        (bin_model.images.at(id).CamFromWorld().matrix() - im.CamFromWorld().matrix()).norm(), 0,
+        1e-12);
+  }
+
+  // COLMAP reads the database too: re-triangulating the exported poses from its matches gives
+  // back most points.
+  const std::string tri = testing::TempDir() + "/aerograsp_colmap_export_tri";
+  fs::remove_all(tri);
+  fs::create_directories(tri);
+  RunColmapCommand(ResolveColmapProgram("colmap"), "point_triangulator",
+                   {"--database_path", dir + "/database.db", "--image_path", dir + "/images",
+                    "--input_path", dir + "/sparse/0", "--output_path", tri, "--clear_points", "1",
+                    "--Mapper.ba_refine_focal_length", "0", "--Mapper.ba_refine_extra_params", "0"},
+                   log, nullptr);
+  const ColmapReconstruction retri = ReadColmapModelBinary(tri);
+  EXPECT_GT(retri.points.size(), model.num_points() * 8 / 10);
+}
+
+TEST(ColmapWorkspace, ExportNeedsTheCapture) {
+  Model model;
+  model.name = "m";
+  const std::string msg = ErrorOf([&] { ExportColmapWorkspace(model, testing::TempDir() + "/x"); });
+  EXPECT_NE(msg.find("has no views"), std::string::npos) << msg;
+}
+
+}  // namespace
+}  // namespace aerograsp

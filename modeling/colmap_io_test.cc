@@ -1,0 +1,178 @@
+// COLMAP model files and databases: round trips, COLMAP's conventions, and clear errors.
+#include "modeling/colmap_io.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "io/error.h"
+#include "modeling/colmap_database.h"
+
+namespace aerograsp {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Fresh(const std::string& name) {
+  const std::string dir = testing::TempDir() + "/aerograsp_colmap_io_" + name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+ColmapReconstruction SmallModel() {
+  ColmapReconstruction m;
+  ColmapCamera c;
+  c.id = 1;
+  c.model_id = static_cast<int>(ColmapCameraModel::kOpenCv);
+  c.width = 640;
+  c.height = 480;
+  c.params = {500.25, 501.5, 320.5, 240.5, -0.1, 0.01, 0.001, -0.002};
+  m.cameras[1] = c;
+  for (uint32_t id : {1u, 2u}) {
+    ColmapImage im;
+    im.id = id;
+    im.camera_id = 1;
+    im.name = "left/00000" + std::to_string(id) + ".png";
+    Rigid3 T = Rigid3::Identity();
+    T.linear() =
+        Eigen::AngleAxisd(0.1 * id, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(0.1 * id, -0.2, 1.0 / 3.0);
+    im.SetCamFromWorld(T);
+    im.points2D = {{10.5, 20.25}, {100.125, 200.5}};
+    im.point3D_ids = {7, -1};
+    m.images[id] = im;
+  }
+  ColmapPoint3D p;
+  p.id = 7;
+  p.xyz = Eigen::Vector3d(0.1, 0.2, 2.0 / 3.0);
+  p.rgb = {255, 128, 0};
+  p.error = 0.25;
+  p.track = {{1, 0}, {2, 0}};
+  m.points[7] = p;
+  return m;
+}
+
+TEST(ColmapIo, TextRoundTripKeepsEverythingExactly) {
+  const std::string dir = Fresh("text");
+  const ColmapReconstruction m = SmallModel();
+  WriteColmapModelText(m, dir);
+  const ColmapReconstruction r = ReadColmapModel(dir);
+  ASSERT_EQ(r.cameras.size(), 1u);
+  EXPECT_EQ(r.cameras.at(1).params, m.cameras.at(1).params);
+  EXPECT_EQ(ColmapCameraModelName(r.cameras.at(1).model_id), "OPENCV");
+  ASSERT_EQ(r.images.size(), 2u);
+  for (const auto& [id, im] : m.images) {
+    const ColmapImage& back = r.images.at(id);
+    EXPECT_EQ(back.name, im.name);
+    EXPECT_EQ(back.points2D, im.points2D);
+    EXPECT_EQ(back.point3D_ids, im.point3D_ids);
+    EXPECT_LT((back.CamFromWorld().matrix() - im.CamFromWorld().matrix()).norm(), 1e-15);
+  }
+  EXPECT_EQ(r.points.at(7).xyz, m.points.at(7).xyz);
+  EXPECT_EQ(r.points.at(7).track, m.points.at(7).track);
+  EXPECT_EQ(r.points.at(7).rgb, m.points.at(7).rgb);
+}
+
+TEST(ColmapIo, ImageWithoutObservationsAndCommentsRead) {
+  const std::string dir = Fresh("empty_points2d");
+  std::ofstream(dir + "/cameras.txt") << "# c\n1 PINHOLE 640 480 500 500 320 240\n";
+  std::ofstream(dir + "/images.txt")
+      << "# header\n1 1 0 0 0 0 0 0 1 a.png\n\n2 1 0 0 0 1 0 0 1 b.png\n\n";
+  std::ofstream(dir + "/points3D.txt") << "# none\n";
+  const ColmapReconstruction r = ReadColmapModel(dir);
+  ASSERT_EQ(r.images.size(), 2u);
+  EXPECT_EQ(r.images.at(2).name, "b.png");
+  EXPECT_TRUE(r.images.at(2).points2D.empty());
+  EXPECT_NEAR(r.images.at(2).CamFromWorld().translation().x(), 1.0, 1e-15);
+}
+
+TEST(ColmapIo, MalformedFilesNameFileAndLine) {
+  const std::string dir = Fresh("bad");
+  std::ofstream(dir + "/cameras.txt") << "# c\n1 PINHOLE 640 480 500 500 320\n";
+  std::ofstream(dir + "/images.txt") << "";
+  std::ofstream(dir + "/points3D.txt") << "";
+  std::string msg = ErrorOf([&] { ReadColmapModel(dir); });
+  EXPECT_NE(msg.find("cameras.txt:2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("has 3 parameters, the model needs 4"), std::string::npos) << msg;
+
+  std::ofstream(dir + "/cameras.txt") << "1 NOT_A_MODEL 640 480 1\n";
+  msg = ErrorOf([&] { ReadColmapModel(dir); });
+  EXPECT_NE(msg.find("unknown COLMAP camera model 'NOT_A_MODEL'"), std::string::npos) << msg;
+
+  std::ofstream(dir + "/cameras.txt") << "1 PINHOLE 640 480 500 500 320 240\n";
+  std::ofstream(dir + "/images.txt") << "1 1 0 0 0 0 0 0 3 a.png\n\n";
+  msg = ErrorOf([&] { ReadColmapModel(dir); });
+  EXPECT_NE(msg.find("refers to camera 3"), std::string::npos) << msg;
+
+  std::ofstream(dir + "/images.txt") << "1 1 0 0 0 0 0 0 1 a.png\n1.0 2.0\n";
+  msg = ErrorOf([&] { ReadColmapModel(dir); });
+  EXPECT_NE(msg.find("images.txt:2"), std::string::npos) << msg;
+
+  msg = ErrorOf([&] { ReadColmapModel(Fresh("nothing")); });
+  EXPECT_NE(msg.find("not a COLMAP sparse model"), std::string::npos) << msg;
+}
+
+TEST(ColmapIo, TruncatedBinaryIsRefused) {
+  const std::string dir = Fresh("bin");
+  {
+    std::ofstream out(dir + "/cameras.bin", std::ios::binary);
+    const uint64_t n = 1000000;  // Claims far more cameras than the file holds.
+    out.write(reinterpret_cast<const char*>(&n), sizeof(n));
+  }
+  const std::string msg = ErrorOf([&] { ReadColmapModel(dir); });
+  EXPECT_NE(msg.find("cameras.bin"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("does not fit"), std::string::npos) << msg;
+}
+
+TEST(ColmapDatabase, PairIdsMatchesAndKeypointsAsColmapStoresThem) {
+  const std::string path = Fresh("db") + "/database.db";
+  EXPECT_EQ(ColmapDatabase::PairId(3, 7), 3ull * 2147483647ull + 7ull);
+  EXPECT_EQ(ColmapDatabase::PairId(7, 3), ColmapDatabase::PairId(3, 7));
+  {
+    ColmapDatabase db(path);
+    EXPECT_EQ(db.AddCamera(1, 640, 480, {500, 500, 320.5, 240.5}, true), 1u);
+    EXPECT_EQ(db.AddImage("left/a.png", 1, 5), 5u);
+    EXPECT_EQ(db.AddImage("left/b.png", 1, 9), 9u);
+    db.SetKeypoints(5, {{1.5f, 2.5f}, {3.25f, 4.75f}});
+    // Given as (9, 5): stored under (5, 9) with the columns swapped.
+    db.SetMatches(9, 5, {{0, 1}, {2, 3}});
+    db.SetTwoViewGeometry(9, 5, {{0, 1}}, ColmapDatabase::kCalibrated, Eigen::Matrix3d::Identity(),
+                          Eigen::Matrix3d::Identity(), Eigen::Matrix3d::Identity(),
+                          Eigen::Vector4d(1, 0, 0, 0), Eigen::Vector3d(1, 0, 0));
+    EXPECT_FALSE(fs::exists(path)) << "only Finish() puts the database in place";
+    db.Finish();
+  }
+  EXPECT_EQ(ColmapDatabase::CountRows(path, "images"), 2);
+  const auto kp = ColmapDatabase::ReadKeypoints(path, 5);
+  ASSERT_EQ(kp.size(), 2u);
+  EXPECT_EQ(kp[1], Eigen::Vector2f(3.25f, 4.75f));
+  const auto m = ColmapDatabase::ReadMatches(path, 5, 9, false);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0], std::make_pair(1u, 0u));
+  EXPECT_EQ(m[1], std::make_pair(3u, 2u));
+  EXPECT_EQ(ColmapDatabase::ReadMatches(path, 5, 9, true).size(), 1u);
+}
+
+TEST(ColmapDatabase, UnfinishedDatabaseLeavesNothing) {
+  const std::string path = Fresh("db_abandoned") + "/database.db";
+  {
+    ColmapDatabase db(path);
+    db.AddCamera(1, 640, 480, {500, 500, 320.5, 240.5}, true);
+  }
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+}
+
+}  // namespace
+}  // namespace aerograsp
