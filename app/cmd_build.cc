@@ -20,6 +20,7 @@ struct BuildCommand {
   std::string features;
   std::string ba;
   std::string backend;
+  std::string from_colmap;
   CaptureOptions capture_options;
   BuildOptions options;
   OptionRegistry registry;
@@ -35,6 +36,10 @@ void ApplyShortcuts(BuildCommand* c) {
   if (!c->ba.empty()) OptionRegistry::SetFromText(*c->registry.Find("ba.mode"), c->ba);
   if (!c->backend.empty()) {
     OptionRegistry::SetFromText(*c->registry.Find("build.backend"), c->backend);
+  }
+  if (!c->from_colmap.empty()) {
+    c->options.backend = "colmap";
+    c->options.colmap.import_path = c->from_colmap;
   }
   std::string error;
   if (!c->options.Check(&error) || !c->capture_options.Check(&error)) throw Error(error);
@@ -56,6 +61,10 @@ void RegisterBuildCommand(CLI::App& app, RunFunction* run) {
   sub->add_option("capture", c->capture, "Capture folder")->required();
   sub->add_option("-o,--output", c->output, "Model file to write (.agm)")->required();
   AddShortcuts(sub, c.get());
+  sub->add_option("--from-colmap", c->from_colmap,
+                  "Take the poses from an existing COLMAP sparse model of the capture's left "
+                  "images (shortcut for --backend colmap --colmap.import_path)")
+      ->type_name("SPARSE_DIR");
   c->capture_options.Register(&c->registry);
   c->options.Register(&c->registry);
   c->cli = std::make_unique<CliOptions>(sub, &c->registry);

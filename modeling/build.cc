@@ -150,6 +150,10 @@ void BuildOptions::Register(OptionRegistry* r) {
 BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Progress* progress) {
   std::string error;
   if (!options.Check(&error)) throw Error(error);
+  // A missing colmap program is reported before any work is done.
+  if (options.backend == "colmap" && options.colmap.import_path.empty()) {
+    ResolveColmapProgram(options.colmap.program);
+  }
   BuildResult result;
   nlohmann::json& summary = result.summary;
   nlohmann::json timing = nlohmann::json::object();
@@ -350,6 +354,10 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
                              &backend_report, progress)
           : AdjustBundle(&problem, options.ba, progress);
   summary["backend"] = {{"name", options.backend}, {"report", backend_report}};
+  // Frames the COLMAP backend could not register leave the model like unlinked ones.
+  for (int f : backend_report.value("unregistered_frames", std::vector<int>())) {
+    registered[static_cast<size_t>(f)] = 0;
+  }
   StereoScaleFit fit = FitScaleToStereo(problem, stereo_points);
   if (left_only) {
     for (auto& p : problem.point_in_world) p *= fit.scale;
