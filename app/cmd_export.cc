@@ -1,11 +1,13 @@
-// `aerograsp export MODEL --ply FILE --json FILE --colmap DIR`: a model's points as binary PLY
-// (MeshLab, CloudCompare), everything as JSON, or its modeling frames as a COLMAP text model.
+// `aerograsp export MODEL --ply FILE --json FILE --colmap DIR --colmap-workspace DIR`: a model's
+// points as binary PLY (MeshLab, CloudCompare), everything as JSON, its modeling frames as a COLMAP
+// text model, or a whole COLMAP workspace (database, rectified images, sparse model) for the GUI.
 #include <filesystem>
 #include <memory>
 
 #include "app/command.h"
 #include "io/error.h"
 #include "io/model_io.h"
+#include "modeling/colmap_backend.h"
 
 namespace aerograsp {
 namespace {
@@ -15,6 +17,7 @@ struct ExportCommand {
   std::string ply_path;
   std::string json_path;
   std::string colmap_dir;
+  std::string colmap_workspace;
 };
 
 uintmax_t SizeOf(const std::filesystem::path& path) {
@@ -63,6 +66,17 @@ int RunExport(const ExportCommand& cmd, CommandContext& context) {
             std::to_string(model.num_points()) + " points, " +
             std::to_string(model.observations.size()) + " observations)\n";
   }
+  if (!cmd.colmap_workspace.empty()) {
+    nlohmann::json ws = ExportColmapWorkspace(model, cmd.colmap_workspace, "", progress);
+    const std::string dir = cmd.colmap_workspace;
+    text += "wrote " + dir + "/{database.db,images/,sparse/0/}  (COLMAP workspace: " +
+            std::to_string(ws["images"].get<size_t>()) + " rectified images, " +
+            std::to_string(ws["points"].get<size_t>()) + " points)\n  open it with: colmap gui " +
+            "--database_path " + dir + "/database.db --image_path " + dir + "/images " +
+            "--import_path " + dir + "/sparse/0\n";
+    ws["format"] = "colmap-workspace";
+    outputs.push_back(ws);
+  }
   context.Print(text);
   context.EmitJson({{"model", cmd.model_path}, {"name", model.name}, {"outputs", outputs}});
   return 0;
@@ -84,9 +98,15 @@ void RegisterExportCommand(CLI::App& app, RunFunction* run) {
   sub->add_option("--colmap", cmd->colmap_dir,
                   "Write cameras.txt, images.txt, points3D.txt (original cameras) into this folder")
       ->type_name("DIR");
+  sub->add_option("--colmap-workspace", cmd->colmap_workspace,
+                  "Write a COLMAP workspace (database.db, rectified images/, sparse/0) into this "
+                  "folder for `colmap gui`; re-reads the model's capture")
+      ->type_name("DIR");
   sub->callback([cmd, run] {
-    if (cmd->ply_path.empty() && cmd->json_path.empty() && cmd->colmap_dir.empty()) {
-      throw CLI::ValidationError("export", "give at least one of --ply, --json, --colmap");
+    if (cmd->ply_path.empty() && cmd->json_path.empty() && cmd->colmap_dir.empty() &&
+        cmd->colmap_workspace.empty()) {
+      throw CLI::ValidationError("export",
+                                 "give at least one of --ply, --json, --colmap, --colmap-workspace");
     }
     *run = [cmd](CommandContext& context) { return RunExport(*cmd, context); };
   });
