@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <map>
+#include <numeric>
+#include <random>
 #include <sstream>
 
 #include <Eigen/Cholesky>
@@ -82,13 +85,17 @@ struct Correspondence {
   Eigen::Vector3d point_in_object;
   Eigen::Vector3d point_in_cam;  // Stereo-triangulated, rectified left camera.
   Eigen::Vector2d left_px, right_px;
+  uint32_t point = 0;  // Model point.
+  int scene = -1;      // Scene stereo feature.
+  double weight = 1;   // Of its residuals in the refinement: 1 / (keypoint scale)^2.
 };
+
+constexpr double kHuberPx = 1.0;
 
 // Gauss-Newton with Huber weights on the reprojection errors in both rectified images; the pose
 // update is left-multiplied (cam_from_object <- exp(delta) * cam_from_object).
 void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& use,
                 const StereoPinhole& cam, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
-  constexpr double kHuberPx = 1.0;
   for (int iteration = 0; iteration < 10; ++iteration) {
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
@@ -107,9 +114,10 @@ void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& us
         duv << cam.f * iz, 0, -cam.f * q.x() * iz * iz, 0, cam.f * iz, -cam.f * q.y() * iz * iz;
         const Eigen::Matrix<double, 2, 6> J = duv * dp;
         const double n = r.norm();
-        const double w = n <= kHuberPx ? 1.0 : kHuberPx / n;
-        H += w * J.transpose() * J;
-        g += w * J.transpose() * r;
+        const double huber = kHuberPx / std::sqrt(c[i].weight);  // In units of the point's scale.
+        const double w = n <= huber ? 1.0 : huber / n;
+        H += c[i].weight * w * J.transpose() * J;
+        g += c[i].weight * w * J.transpose() * r;
       }
     }
     const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
@@ -148,6 +156,105 @@ bool RigidFromPairs(const std::vector<Correspondence>& c, const std::vector<int>
   return R->allFinite() && t->allFinite();
 }
 
+// Hamming distance of two binary descriptor rows, or L2 of two unit-normalised float rows.
+double RowDistance(const cv::Mat& a, const cv::Mat& b, bool binary) {
+  return cv::norm(a, b, binary ? cv::NORM_HAMMING : cv::NORM_L2);
+}
+
+// 3D-3D RANSAC on the stereo points: minimal samples of three correspondences whose pairwise
+// distances agree in the object and the camera (drawn along that consistency graph), a rigid fit,
+// and as inliers the correspondences
+// that agree in 3D (within `tolerance`) and reproject within `reprojection_px` in both images.
+// Adaptive number of iterations; deterministic (fixed seed). Returns the best inlier set (empty
+// when no sample fits) with its least-squares pose.
+std::vector<int> StereoRansac(const std::vector<Correspondence>& c,
+                              const std::vector<double>& tolerance, const StereoPinhole& cam,
+                              double reprojection_px, int max_iterations, double confidence,
+                              Eigen::Matrix3d* R_best, Eigen::Vector3d* t_best) {
+  const int n = static_cast<int>(c.size());
+  std::vector<int> best;
+  if (n < 3) return best;
+  const double thr2 = reprojection_px * reprojection_px;
+  auto inliers_of = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, std::vector<int>* in) {
+    in->clear();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = R * c[i].point_in_object + t;
+      if (p.z() <= 1e-6 || (p - c[i].point_in_cam).norm() > tolerance[i]) continue;
+      if ((cam.Left(p) - c[i].left_px).squaredNorm() > thr2) continue;
+      if ((cam.Right(p) - c[i].right_px).squaredNorm() > thr2) continue;
+      in->push_back(i);
+    }
+  };
+  // Pairwise consistency: two correspondences can both be right only when their distance is the
+  // same in the object and in the camera.
+  std::vector<std::vector<int>> neighbours(n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double in_object = (c[i].point_in_object - c[j].point_in_object).norm();
+      const double in_cam = (c[i].point_in_cam - c[j].point_in_cam).norm();
+      if (in_object > 0.01 && std::abs(in_object - in_cam) <= tolerance[i] + tolerance[j]) {
+        neighbours[i].push_back(j);
+        neighbours[j].push_back(i);
+      }
+    }
+  }
+  // Samples: a random correspondence, a random consistent neighbour of it, and a random
+  // correspondence consistent with both; far more often all right than three independent picks.
+  std::mt19937 rng(12345u + static_cast<uint32_t>(n));
+  std::vector<int> in, common;
+  double needed = max_iterations;
+  for (int iteration = 0; iteration < max_iterations && iteration < needed; ++iteration) {
+    const int a = std::uniform_int_distribution<int>(0, n - 1)(rng);
+    if (neighbours[a].size() < 2) continue;
+    const int b =
+        neighbours[a][std::uniform_int_distribution<size_t>(0, neighbours[a].size() - 1)(rng)];
+    common.clear();
+    std::set_intersection(neighbours[a].begin(), neighbours[a].end(), neighbours[b].begin(),
+                          neighbours[b].end(), std::back_inserter(common));
+    if (common.empty()) continue;
+    const int d = common[std::uniform_int_distribution<size_t>(0, common.size() - 1)(rng)];
+    // Not (nearly) collinear: the triangle's height over its longest side is at least 5 mm.
+    const Eigen::Vector3d u = c[b].point_in_object - c[a].point_in_object;
+    const Eigen::Vector3d v = c[d].point_in_object - c[a].point_in_object;
+    const double longest =
+        std::max({u.norm(), v.norm(), (c[d].point_in_object - c[b].point_in_object).norm()});
+    if (u.cross(v).norm() / longest < 0.005) continue;
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (!RigidFromPairs(c, {a, b, d}, &R, &t)) continue;
+    inliers_of(R, t, &in);
+    if (in.size() <= best.size()) continue;
+    best = in;
+    *R_best = R;
+    *t_best = t;
+    // Stop when a sample of the best set's size would have been drawn with `confidence`
+    // (counted as for independent picks: conservative).
+    const double w = static_cast<double>(best.size()) / n;
+    const double all_in = w * w * w;
+    needed = all_in >= 1 ? 0 : std::log(1 - confidence) / std::log(1 - all_in);
+  }
+  // Least-squares fit on the inliers, twice, keeping the larger set.
+  for (int round = 0; round < 2 && best.size() >= 3; ++round) {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (!RigidFromPairs(c, best, &R, &t)) break;
+    inliers_of(R, t, &in);
+    if (in.size() < best.size()) break;
+    best = in;
+    *R_best = R;
+    *t_best = t;
+  }
+  return best;
+}
+
+// Residual weight of scene feature q: 1 / (its keypoint size over the detector's base size)^2,
+// at most 1 (coarse pyramid levels locate keypoints less precisely).
+double ScaleWeight(const StereoFeatures& f, int q, double base_size) {
+  if (base_size <= 0 || q >= static_cast<int>(f.size.size()) || f.size[q] <= 0) return 1;
+  const double scale = std::max(1.0, f.size[q] / base_size);
+  return 1.0 / (scale * scale);
+}
+
 std::string FeatureKey(const FeatureOptions& options) {
   FeatureOptions copy = options;
   OptionRegistry registry;
@@ -176,7 +283,15 @@ bool DetectorOptions::Check(std::string* error) const {
       PnpMethodNames().end()) {
     return fail("detect.pnp_method: unknown method '" + pnp_method + "'");
   }
+  if (hypotheses != "stereo+pnp" && hypotheses != "stereo" && hypotheses != "pnp") {
+    return fail("detect.hypotheses must be stereo+pnp, stereo or pnp");
+  }
+  if (stereo_ransac_iterations < 1) return fail("detect.stereo_ransac_iterations must be >= 1");
+  if (guided_radius_px < 0 || !(guided_max_hamming > 0) || !(guided_max_l2 > 0)) {
+    return fail("detect.guided_radius_px must be >= 0 and detect.guided_max_* positive");
+  }
   if (min_inliers < 4) return fail("detect.min_inliers must be at least 4");
+  if (min_hypothesis_inliers < 4) return fail("detect.min_hypothesis_inliers must be at least 4");
   if (!(min_agreement_ratio >= 0 && min_agreement_ratio <= 1)) {
     return fail("detect.min_agreement_ratio must be in [0, 1]");
   }
@@ -203,7 +318,25 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.pnp_iterations", &pnp_iterations, "PnP RANSAC: most iterations").Min(1);
   r->AddChoice("detect.pnp_method", &pnp_method, PnpMethodNames(),
                "PnP method (classic RANSAC with a solver, or an OpenCV USAC variant)");
+  r->AddChoice("detect.hypotheses", &hypotheses, {"stereo+pnp", "stereo", "pnp"},
+               "Pose hypotheses: 3D-3D RANSAC on the stereo points then PnP RANSAC on its "
+               "inliers, 3D-3D only, or PnP RANSAC on every match");
+  r->Add("detect.stereo_ransac_iterations", &stereo_ransac_iterations,
+         "3D-3D RANSAC: most iterations")
+      .Min(1);
+  r->Add("detect.guided_radius_px", &guided_radius_px,
+         "Guided matching radius around projected model points, px (0 = off)")
+      .Range(0, 100);
+  r->Add("detect.guided_max_hamming", &guided_max_hamming,
+         "Guided matching: largest Hamming distance (binary descriptors)")
+      .Range(1, 512);
+  r->Add("detect.guided_max_l2", &guided_max_l2,
+         "Guided matching: largest L2 distance of unit-normalised float descriptors")
+      .Range(0.01, 2);
   r->Add("detect.min_inliers", &min_inliers, "Fewest final inliers for a detection").Min(4);
+  r->Add("detect.min_hypothesis_inliers", &min_hypothesis_inliers,
+         "Fewest inliers of a pose hypothesis before guided matching (at most min_inliers)")
+      .Min(4);
   r->Add("detect.min_agreement_ratio", &min_agreement_ratio,
          "Fraction of RANSAC inliers that must agree with their stereo points in 3D")
       .Range(0, 1);
@@ -235,6 +368,13 @@ struct Detector::Impl {
     cv::Ptr<cv::DescriptorMatcher> matcher;
     int knn = 2;
     std::vector<Eigen::Vector3d> corners_in_object;
+    // Descriptor rows of each model point, and the descriptors as compared by guided matching
+    // (float descriptors unit-normalised).
+    std::vector<std::vector<int>> point_descriptors;
+    cv::Mat guided_descriptors;
+    bool binary = true;
+    // Keypoint size at the finest scale (ORB's patch size); 0 = do not weight by scale.
+    double base_size = 0;
     // Moving window state.
     cv::Rect window;
     bool has_last = false;
@@ -254,6 +394,9 @@ struct Detector::Impl {
   std::vector<ModelState> states;
 
   Detection DetectModel(size_t m, const StereoFeatures& features) const;
+  std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
+                                            const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                                            const std::vector<Correspondence>& matched) const;
   void UpdateWindow(size_t m, const Detection& detection);
 };
 
@@ -310,6 +453,24 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
       }
     } else {
       s.matcher = cv::makePtr<cv::BFMatcher>(extractor->norm_type());
+    }
+    s.binary = binary;
+    if (fo.detector() == "orb") s.base_size = 31;
+    s.point_descriptors.resize(model.num_points());
+    for (int i = 0; i < model.descriptors.rows; ++i) {
+      const uint32_t point = model.descriptor_point[i];
+      if (point >= model.num_points()) {
+        throw Error(who + ": descriptor " + std::to_string(i) + " names point " +
+                    std::to_string(point) + " of " + std::to_string(model.num_points()));
+      }
+      s.point_descriptors[point].push_back(i);
+    }
+    s.guided_descriptors = model.descriptors;
+    if (!binary) {
+      model.descriptors.convertTo(s.guided_descriptors, CV_32F);
+      for (int i = 0; i < s.guided_descriptors.rows; ++i) {
+        cv::normalize(s.guided_descriptors.row(i), s.guided_descriptors.row(i));
+      }
     }
     s.matcher->add(std::vector<cv::Mat>{model.descriptors});
     s.matcher->train();
@@ -491,97 +652,154 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
       c.point_in_cam = f.point_in_cam[q];
       c.left_px = {f.left_px[q].x, f.left_px[q].y};
       c.right_px = {f.right_px[q].x, f.right_px[q].y};
+      c.point = point;
+      c.scene = q;
+      c.weight = ScaleWeight(f, q, s.base_size);
       corr.push_back(c);
     }
   }
   det.matches = static_cast<int>(corr.size());
   det.time.matching_ms = clock.ElapsedMs();
   clock.Restart();
-  if (det.matches < std::max(options.min_inliers, 6)) {
+  // A hypothesis needs `min_hypothesis_inliers` (at most min_inliers) before guided matching may
+  // add correspondences; the detection needs `min_inliers` after it.
+  const int hypothesis_inliers = options.guided_radius_px > 0
+                                     ? std::min(options.min_hypothesis_inliers, options.min_inliers)
+                                     : options.min_inliers;
+  if (det.matches < hypothesis_inliers) {
     det.time.pnp_ms = clock.ElapsedMs();
     return det;
   }
-
-  std::vector<cv::Point3f> object_points;
-  std::vector<cv::Point2f> image_points;
-  for (const auto& c : corr) {
-    object_points.emplace_back(c.point_in_object.x(), c.point_in_object.y(), c.point_in_object.z());
-    image_points.emplace_back(c.left_px.x(), c.left_px.y());
-  }
-  cv::Mat rvec, tvec;
-  std::vector<int> ransac_inliers;
-  bool ok = false;
-  try {
-    ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(rectified.K()), cv::noArray(),
-                            rvec, tvec, false, options.pnp_iterations,
-                            static_cast<float>(options.pnp_reprojection_px), options.pnp_confidence,
-                            ransac_inliers, PnpFlags(options.pnp_method));
-  } catch (const cv::Exception&) {
-    ok = false;  // Degenerate sample sets (e.g. all points collinear) are "not found".
-  }
-  det.ransac_inliers = static_cast<int>(ransac_inliers.size());
-  if (!ok || det.ransac_inliers < options.min_inliers) {
-    det.time.pnp_ms = clock.ElapsedMs();
-    return det;
-  }
-  cv::Mat Rcv;
-  cv::Rodrigues(rvec, Rcv);
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  cv::cv2eigen(Rcv, R);
-  t << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
 
   const double fb = rectified.f * rectified.baseline_m;
+  auto tolerance_at = [&](double z) {
+    return options.agreement_m + options.agreement_disparity_px * z * z / fb;
+  };
   auto agrees = [&](const Correspondence& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
     const Eigen::Vector3d p = R * c.point_in_object + t;
-    const double z = c.point_in_cam.z();
-    const double tol = options.agreement_m + options.agreement_disparity_px * z * z / fb;
-    return p.z() > 0 && (p - c.point_in_cam).norm() <= tol;
+    return p.z() > 0 && (p - c.point_in_cam).norm() <= tolerance_at(c.point_in_cam.z());
   };
+  const double thr = options.pnp_reprojection_px;
+  // Every correspondence that reprojects within `thr` in both images and agrees in 3D.
+  auto collect = [&](const std::vector<Correspondence>& cs, const Eigen::Matrix3d& R,
+                     const Eigen::Vector3d& t) {
+    std::vector<int> in;
+    for (int i = 0; i < static_cast<int>(cs.size()); ++i) {
+      const Eigen::Vector3d p = R * cs[i].point_in_object + t;
+      if (p.z() <= 1e-6) continue;
+      if ((pinhole.Left(p) - cs[i].left_px).norm() > thr) continue;
+      if ((pinhole.Right(p) - cs[i].right_px).norm() > thr) continue;
+      if (!agrees(cs[i], R, t)) continue;
+      in.push_back(i);
+    }
+    return in;
+  };
+
+  // Hypothesis: 3D-3D RANSAC on the stereo points and/or PnP RANSAC.
+  const bool stereo_hypotheses = options.hypotheses != "pnp";
+  const bool pnp_hypotheses = options.hypotheses != "stereo";
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  std::vector<int> candidates(corr.size());
+  std::iota(candidates.begin(), candidates.end(), 0);
   std::vector<int> use;
-  for (int i : ransac_inliers) {
-    if (agrees(corr[i], R, t)) use.push_back(i);
-  }
-  // Planar-looking inlier sets can make the final PnP solve flip; the stereo points fix the
-  // pose without that ambiguity. Keep whichever pose more inliers agree with.
-  Eigen::Matrix3d R3;
-  Eigen::Vector3d t3;
-  if (static_cast<int>(use.size()) < det.ransac_inliers &&
-      RigidFromPairs(corr, ransac_inliers, &R3, &t3)) {
-    std::vector<int> use3;
-    for (int i : ransac_inliers) {
-      if (agrees(corr[i], R3, t3)) use3.push_back(i);
-    }
-    if (use3.size() > use.size()) {
-      use.swap(use3);
-      R = R3;
-      t = t3;
+  if (stereo_hypotheses) {
+    std::vector<double> tolerance(corr.size());
+    for (size_t i = 0; i < corr.size(); ++i) tolerance[i] = tolerance_at(corr[i].point_in_cam.z());
+    candidates = StereoRansac(corr, tolerance, pinhole, thr, options.stereo_ransac_iterations,
+                              options.pnp_confidence, &R, &t);
+    det.ransac_inliers = static_cast<int>(candidates.size());
+    use = candidates;
+    if (det.ransac_inliers < hypothesis_inliers) {
+      det.time.pnp_ms = clock.ElapsedMs();
+      return det;
     }
   }
-  if (static_cast<int>(use.size()) < options.min_inliers ||
-      use.size() < options.min_agreement_ratio * ransac_inliers.size()) {
+  if (pnp_hypotheses) {
+    std::vector<cv::Point3f> object_points;
+    std::vector<cv::Point2f> image_points;
+    for (int i : candidates) {
+      const Correspondence& c = corr[i];
+      object_points.emplace_back(c.point_in_object.x(), c.point_in_object.y(),
+                                 c.point_in_object.z());
+      image_points.emplace_back(c.left_px.x(), c.left_px.y());
+    }
+    cv::Mat rvec, tvec;
+    std::vector<int> pnp_inliers;
+    bool ok = false;
+    try {
+      ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(rectified.K()), cv::noArray(),
+                              rvec, tvec, false, options.pnp_iterations, static_cast<float>(thr),
+                              options.pnp_confidence, pnp_inliers, PnpFlags(options.pnp_method));
+    } catch (const cv::Exception&) {
+      ok = false;  // Degenerate sample sets (e.g. all points collinear) are "not found".
+    }
+    for (int& i : pnp_inliers) i = candidates[i];
+    if (!stereo_hypotheses) det.ransac_inliers = static_cast<int>(pnp_inliers.size());
+    if (ok && static_cast<int>(pnp_inliers.size()) >= hypothesis_inliers) {
+      cv::Mat Rcv;
+      cv::Rodrigues(rvec, Rcv);
+      Eigen::Matrix3d Rp;
+      Eigen::Vector3d tp;
+      cv::cv2eigen(Rcv, Rp);
+      tp << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
+      std::vector<int> agreeing;
+      for (int i : pnp_inliers) {
+        if (agrees(corr[i], Rp, tp)) agreeing.push_back(i);
+      }
+      // Planar-looking inlier sets can make the PnP solve flip; the stereo points fix the pose
+      // without that ambiguity.
+      Eigen::Matrix3d R3;
+      Eigen::Vector3d t3;
+      if (agreeing.size() < pnp_inliers.size() && RigidFromPairs(corr, pnp_inliers, &R3, &t3)) {
+        std::vector<int> agreeing3;
+        for (int i : pnp_inliers) {
+          if (agrees(corr[i], R3, t3)) agreeing3.push_back(i);
+        }
+        if (agreeing3.size() > agreeing.size()) {
+          agreeing.swap(agreeing3);
+          Rp = R3;
+          tp = t3;
+        }
+      }
+      const bool enough_agree = agreeing.size() >= options.min_agreement_ratio * pnp_inliers.size();
+      // Keep the PnP pose unless the stereo hypothesis explains more correspondences.
+      if (enough_agree && agreeing.size() >= use.size()) {
+        R = Rp;
+        t = tp;
+        use.swap(agreeing);
+      }
+    }
+  }
+  if (static_cast<int>(use.size()) < hypothesis_inliers) {
     det.time.pnp_ms = clock.ElapsedMs();
     return det;
   }
   // Refine, collect the inliers again from every match, refine once more.
-  const double thr = options.pnp_reprojection_px;
   for (int round = 0; round < 2; ++round) {
     if (options.refine) RefinePose(corr, use, pinhole, &R, &t);
-    std::vector<int> again;
-    for (int i = 0; i < static_cast<int>(corr.size()); ++i) {
-      const Eigen::Vector3d p = R * corr[i].point_in_object + t;
-      if (p.z() <= 1e-6) continue;
-      if ((pinhole.Left(p) - corr[i].left_px).norm() > thr) continue;
-      if ((pinhole.Right(p) - corr[i].right_px).norm() > thr) continue;
-      if (!agrees(corr[i], R, t)) continue;
-      again.push_back(i);
+    use = collect(corr, R, t);
+    if (static_cast<int>(use.size()) < hypothesis_inliers) break;
+  }
+  const bool verified = static_cast<int>(use.size()) >= hypothesis_inliers;
+  // Guided matching: more correspondences near the projected model points, then refine again.
+  if (verified && options.guided_radius_px > 0) {
+    std::vector<Correspondence> guided = GuidedMatches(m, f, R, t, corr);
+    if (guided.size() > use.size()) {
+      std::vector<int> again = collect(guided, R, t);
+      if (again.size() >= use.size()) {
+        corr.swap(guided);
+        use.swap(again);
+        for (int round = 0; round < 2; ++round) {
+          if (options.refine) RefinePose(corr, use, pinhole, &R, &t);
+          std::vector<int> next = collect(corr, R, t);
+          if (next.size() < use.size() * 0.9) break;
+          use.swap(next);
+        }
+      }
     }
-    use.swap(again);
-    if (static_cast<int>(use.size()) < options.min_inliers) break;
   }
-  if (options.refine && static_cast<int>(use.size()) >= options.min_inliers) {
-    RefinePose(corr, use, pinhole, &R, &t);
-  }
+  if (options.refine && verified) RefinePose(corr, use, pinhole, &R, &t);
   det.inliers = static_cast<int>(use.size());
   double error_sum = 0;
   for (int i : use) {
@@ -590,7 +808,7 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
                                static_cast<float>(corr[i].left_px.y()));
   }
   det.reprojection_error_px = use.empty() ? 0 : error_sum / use.size();
-  det.found = det.inliers >= options.min_inliers;
+  det.found = verified && det.inliers >= options.min_inliers;
   det.left_rect_from_object = Pose(R, t);
   det.camera_from_object = left_from_left_rect * det.left_rect_from_object;
   if (det.found) {
@@ -607,6 +825,86 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
   }
   det.time.pnp_ms = clock.ElapsedMs();
   return det;
+}
+
+std::vector<Correspondence> Detector::Impl::GuidedMatches(
+    size_t m, const StereoFeatures& f, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+    const std::vector<Correspondence>& matched) const {
+  const Model& model = models[m];
+  const ModelState& s = states[m];
+  const double radius = options.guided_radius_px;
+  const double max_distance = s.binary ? options.guided_max_hamming : options.guided_max_l2;
+  const double fb = rectified.f * rectified.baseline_m;
+  // Scene features bucketed by cells of the search radius.
+  const int cols = static_cast<int>(std::ceil(full.width / radius)) + 1;
+  const int rows = static_cast<int>(std::ceil(full.height / radius)) + 1;
+  std::vector<std::vector<int>> cells(static_cast<size_t>(cols * rows));
+  for (size_t q = 0; q < f.size_pairs(); ++q) {
+    const int cx = std::clamp(static_cast<int>(f.left_px[q].x / radius), 0, cols - 1);
+    const int cy = std::clamp(static_cast<int>(f.left_px[q].y / radius), 0, rows - 1);
+    cells[static_cast<size_t>(cy * cols + cx)].push_back(static_cast<int>(q));
+  }
+  cv::Mat scene = f.descriptors;
+  if (!s.binary) {
+    f.descriptors.convertTo(scene, CV_32F);
+    for (int i = 0; i < scene.rows; ++i) cv::normalize(scene.row(i), scene.row(i));
+  }
+  // Best (distance, model point) for every scene feature.
+  std::vector<std::pair<double, int>> best(f.size_pairs(), {max_distance, -1});
+  for (size_t point = 0; point < model.num_points(); ++point) {
+    const Eigen::Vector3d p = R * model.points_in_object[point].cast<double>() + t;
+    if (p.z() < 0.02) continue;
+    const Eigen::Vector2d u = pinhole.Left(p);
+    if (u.x() < -radius || u.y() < -radius || u.x() > full.width + radius ||
+        u.y() > full.height + radius) {
+      continue;
+    }
+    const double tol = options.agreement_m + options.agreement_disparity_px * p.z() * p.z() / fb;
+    const int cx = static_cast<int>(std::floor(u.x() / radius));
+    const int cy = static_cast<int>(std::floor(u.y() / radius));
+    for (int y = std::max(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(cols - 1, cx + 1); ++x) {
+        for (int q : cells[static_cast<size_t>(y * cols + x)]) {
+          const Eigen::Vector2d d(f.left_px[q].x - u.x(), f.left_px[q].y - u.y());
+          if (d.squaredNorm() > radius * radius) continue;
+          if ((f.point_in_cam[q] - p).norm() > tol) continue;
+          for (int row : s.point_descriptors[point]) {
+            const double distance =
+                RowDistance(scene.row(q), s.guided_descriptors.row(row), s.binary);
+            if (distance < best[q].first) best[q] = {distance, static_cast<int>(point)};
+          }
+        }
+      }
+    }
+  }
+  // One scene feature per model point (the closest descriptor), then the ratio-test matches whose
+  // point and scene feature are both still free.
+  std::map<int, std::pair<double, int>> by_point;  // point -> (distance, scene feature)
+  for (size_t q = 0; q < best.size(); ++q) {
+    if (best[q].second < 0) continue;
+    auto [it, inserted] = by_point.emplace(best[q].second, std::make_pair(best[q].first, int(q)));
+    if (!inserted && best[q].first < it->second.first) it->second = {best[q].first, int(q)};
+  }
+  std::vector<Correspondence> out;
+  std::vector<char> scene_used(f.size_pairs(), 0);
+  for (const auto& [point, match] : by_point) {
+    const int q = match.second;
+    Correspondence c;
+    c.point_in_object = model.points_in_object[point].cast<double>();
+    c.point_in_cam = f.point_in_cam[q];
+    c.left_px = {f.left_px[q].x, f.left_px[q].y};
+    c.right_px = {f.right_px[q].x, f.right_px[q].y};
+    c.point = static_cast<uint32_t>(point);
+    c.scene = q;
+    c.weight = ScaleWeight(f, q, s.base_size);
+    scene_used[q] = 1;
+    out.push_back(c);
+  }
+  for (const Correspondence& c : matched) {
+    if (by_point.count(static_cast<int>(c.point)) || scene_used[c.scene]) continue;
+    out.push_back(c);
+  }
+  return out;
 }
 
 void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {

@@ -9,15 +9,24 @@
 //   3. match the kept left descriptors to the model's descriptors (brute force or FLANN — LSH for
 //      binary, k-d trees for float descriptors) with Lowe's ratio test against the best
 //      descriptor of another model point,
-//   4. PnP RANSAC (cv::solvePnPRansac, classic or USAC) in the rectified left camera,
-//   5. the stereo check: a RANSAC inlier is kept only when its stereo-triangulated point agrees
+//   4. pose hypotheses (`hypotheses`): by default a 3D-3D RANSAC on the stereo points (minimal
+//      samples of three matches drawn along their pairwise-distance consistency graph, a rigid
+//      fit, inliers that agree in 3D and reproject in both images) and then cv::solvePnPRansac
+//      (classic solver or USAC) on its inliers; or PnP RANSAC alone on every match (the paper's
+//      way). The 3D-3D sample needs three right matches where EPnP needs five, so it still
+//      converges when only 10-20 % of the matches are right (a small or far object),
+//   5. the stereo check: a PnP inlier is kept only when its stereo-triangulated point agrees
 //      with the posed model point in 3D (tolerance grows with the depth's disparity
 //      uncertainty); random matches on clutter pass the reprojection test by chance far more
 //      often than this check, which is what rejects false detections,
-//   6. Gauss-Newton refinement (Huber-weighted) of the pose on the reprojection error in BOTH
-//      rectified images, then the inliers are collected again from every match and the pose
-//      refined once more,
-//   7. found when the final inliers reach `min_inliers`; the next search window is then the
+//   6. Gauss-Newton refinement (Huber-weighted, residuals weighted by 1 / keypoint scale^2) of
+//      the pose on the reprojection error in BOTH rectified images, the inliers collected again
+//      from every match and the pose refined once more; then guided matching: every model point
+//      is projected and matched to the scene stereo features within `guided_radius_px` that
+//      agree in 3D (descriptor distance below a bound, one feature per point), which recovers
+//      the matches the ratio test dropped, and the pose is refined on the larger set,
+//   7. found when the hypothesis kept `min_hypothesis_inliers` after its refinement and the final
+//      inliers (after guided matching) reach `min_inliers`; the next search window is then the
 //      projected model bounding box plus a margin that grows with the image motion (optionally
 //      shifted by the predicted motion); when the object is lost the window widens back to the
 //      whole frame.
@@ -50,7 +59,7 @@ struct StereoFrame;
 
 struct DetectorOptions {
   // Lowe ratio for scene-to-model matching (best / best of another model point).
-  double match_ratio = 0.85;
+  double match_ratio = 0.9;
   // Matcher: auto (brute force for binary descriptors, FLANN for float) | brute | flann.
   std::string matcher = "auto";
   // Most keypoints per image; 0 = the model's feature configuration.
@@ -64,8 +73,22 @@ struct DetectorOptions {
   // PnP method: iterative | epnp | p3p | ap3p | sqpnp | usac_default | usac_parallel | usac_fast |
   // usac_accurate | usac_prosac | usac_magsac.
   std::string pnp_method = "epnp";
+  // Pose hypotheses: stereo+pnp (3D-3D RANSAC on the stereo points, then PnP RANSAC on its
+  // inliers), stereo (3D-3D RANSAC only) or pnp (PnP RANSAC on every match).
+  std::string hypotheses = "stereo+pnp";
+  // 3D-3D RANSAC: most iterations (fewer when the inlier ratio allows, at pnp_confidence).
+  int stereo_ransac_iterations = 2000;
+  // Guided matching after the first pose: radius around each projected model point, px (0 = off).
+  double guided_radius_px = 6;
+  // Guided matching: largest Hamming distance of binary descriptors, bits.
+  double guided_max_hamming = 64;
+  // Guided matching: largest L2 distance of unit-normalised float descriptors.
+  double guided_max_l2 = 0.6;
   // Fewest final inliers (reprojection and stereo checks) for a detection.
   int min_inliers = 8;
+  // Fewest inliers of a pose hypothesis (3D-3D and/or PnP RANSAC, then refined) before guided
+  // matching may add correspondences (used only with guided matching; at most min_inliers).
+  int min_hypothesis_inliers = 5;
   // Fewest RANSAC inliers that must also agree in 3D with their stereo points (fraction).
   double min_agreement_ratio = 0.5;
   // 3D-3D agreement: fixed part of the tolerance, m.

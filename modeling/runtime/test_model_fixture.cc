@@ -14,6 +14,76 @@
 #include "modeling/synth/synth.h"
 
 namespace aerograsp {
+namespace {
+
+bool InsideObject(const SynthObject& object, const Eigen::Vector3d& p) {
+  if (object.IsBox()) {
+    return ((p - object.Centre()).cwiseAbs() - 0.5 * object.size_m).maxCoeff() <= 0;
+  }
+  return std::hypot(p.x(), p.y()) <= object.radius_m && p.z() >= 0 && p.z() <= object.height_m;
+}
+
+// Where the ray from `origin` through `p` first enters the object, searched within `reach` of p
+// along the ray; false when it does not enter there.
+bool EntryPoint(const SynthObject& object, const Eigen::Vector3d& origin, const Eigen::Vector3d& p,
+                double reach, Eigen::Vector3d* entry) {
+  const Eigen::Vector3d dir = (p - origin).normalized();
+  const double s0 = (p - origin).norm();
+  constexpr double kStep = 0.0005;
+  double outside = s0 - reach;
+  if (InsideObject(object, origin + outside * dir)) return false;
+  for (double s = outside + kStep; s <= s0 + reach; s += kStep) {
+    if (!InsideObject(object, origin + s * dir)) {
+      outside = s;
+      continue;
+    }
+    double inside = s;
+    for (int i = 0; i < 30; ++i) {
+      const double mid = 0.5 * (outside + inside);
+      (InsideObject(object, origin + mid * dir) ? inside : outside) = mid;
+    }
+    *entry = origin + inside * dir;
+    return true;
+  }
+  return false;
+}
+
+// Up to `keep` descriptors of one point: the medoid, then repeatedly the one farthest from those
+// chosen while that distance exceeds `far` (the modeling stage's rule, modeling/build.h).
+std::vector<int> Representatives(const std::vector<cv::Mat>& rows, const std::vector<int>& ids,
+                                 int norm_type, int keep, double far) {
+  const size_t n = ids.size();
+  std::vector<double> dist(n * n, 0);
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = a + 1; b < n; ++b) {
+      dist[a * n + b] = dist[b * n + a] = DescriptorDistance(rows[ids[a]], rows[ids[b]], norm_type);
+    }
+  }
+  size_t medoid = 0;
+  double best = 1e300;
+  for (size_t a = 0; a < n; ++a) {
+    double sum = 0;
+    for (size_t b = 0; b < n; ++b) sum += dist[a * n + b];
+    if (sum < best) best = sum, medoid = a;
+  }
+  std::vector<size_t> chosen = {medoid};
+  while (static_cast<int>(chosen.size()) < keep) {
+    size_t pick = n;
+    double pick_distance = far;
+    for (size_t a = 0; a < n; ++a) {
+      double nearest = 1e300;
+      for (size_t c : chosen) nearest = std::min(nearest, dist[a * n + c]);
+      if (nearest > pick_distance) pick_distance = nearest, pick = a;
+    }
+    if (pick == n) break;
+    chosen.push_back(pick);
+  }
+  std::vector<int> out;
+  for (size_t c : chosen) out.push_back(ids[c]);
+  return out;
+}
+
+}  // namespace
 
 Model BuildTruthModel(const TruthModelOptions& o) {
   SynthOptions so;
@@ -63,10 +133,15 @@ Model BuildTruthModel(const TruthModelOptions& o) {
       const StereoFeatures f = ComputeStereoFeatures(lr_img, rr_img, rect, extractor, stereo);
       const Eigen::Matrix4d object_from_left_rect =
           renderer.frame(i).left_from_object.inverse().matrix() * left_from_left_rect;
+      const Eigen::Vector3d camera_in_object = object_from_left_rect.block<3, 1>(0, 3);
       for (size_t k = 0; k < f.size_pairs(); ++k) {
-        const Eigen::Vector3d p = object_from_left_rect.block<3, 3>(0, 0) * f.point_in_cam[k] +
-                                  object_from_left_rect.block<3, 1>(0, 3);
+        Eigen::Vector3d p = object_from_left_rect.block<3, 3>(0, 0) * f.point_in_cam[k] +
+                            object_from_left_rect.block<3, 1>(0, 3);
         if (DistanceToObjectSurface(renderer.object(), p) > o.max_surface_distance_m) continue;
+        if (o.snap_to_surface &&
+            !EntryPoint(renderer.object(), camera_in_object, p, o.max_depth_difference_m, &p)) {
+          continue;
+        }
         const auto key = std::make_tuple(static_cast<int>(std::floor(p.x() / cell)),
                                          static_cast<int>(std::floor(p.y() / cell)),
                                          static_cast<int>(std::floor(p.z() / cell)));
@@ -99,7 +174,25 @@ Model BuildTruthModel(const TruthModelOptions& o) {
       }
     }
   }
-  cv::vconcat(rows, model.descriptors);
+  // At most max_descriptors_per_point rows per point, as a built model keeps.
+  std::vector<std::vector<int>> per_point(sums.size());
+  for (size_t r = 0; r < rows.size(); ++r) per_point[model.descriptor_point[r]].push_back(int(r));
+  model.descriptor_point.clear();
+  std::vector<cv::Mat> kept;
+  const double far = extractor.binary() ? o.distinct_descriptors * rows.front().cols * 8
+                                        : 2 * o.distinct_descriptors;
+  for (size_t point = 0; point < per_point.size(); ++point) {
+    const std::vector<int> ids =
+        o.max_descriptors_per_point > 0
+            ? Representatives(rows, per_point[point], extractor.norm_type(),
+                              o.max_descriptors_per_point, far)
+            : per_point[point];
+    for (int r : ids) {
+      kept.push_back(rows[r]);
+      model.descriptor_point.push_back(static_cast<uint32_t>(point));
+    }
+  }
+  cv::vconcat(kept, model.descriptors);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
   for (size_t i = 0; i < sums.size(); ++i) {
     const Eigen::Vector3d p = sums[i] / counts[i];
