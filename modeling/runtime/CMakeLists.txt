@@ -22,3 +22,8 @@ if(AEROGRASP_BUILD_TESTS)
   set_target_properties(runtime_write_truth_model PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endif()
+
+# EuRoC: a model built with the modeling pipeline (only this test links it), detection on the other
+# frames.
+aerograsp_add_test(NAME runtime_detector_euroc_test SRCS detector_euroc_test.cc
+  LINK aerograsp_runtime aerograsp_modeling)
