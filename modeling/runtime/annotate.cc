@@ -1,5 +1,7 @@
 #include "modeling/runtime/annotate.h"
 
+#include <algorithm>
+
 #include <cstdio>
 
 #include <opencv2/imgproc.hpp>
@@ -24,8 +26,9 @@ void DrawDetection(const Detection& d, const Model& model, const RectifiedStereo
   const cv::Scalar white(255, 255, 255), green(0, 200, 0);
   for (size_t i = 0; i < d.candidate_px.size(); ++i) {
     const float size = i < d.candidate_size.size() ? d.candidate_size[i] : 7.f;
-    cv::circle(*image, d.candidate_px[i], std::max(2, static_cast<int>(0.5f * size)), white, 1,
-               cv::LINE_AA);
+    // Thin and small, as in the paper's Figure 6: the object must stay visible under them.
+    const int radius = std::clamp(static_cast<int>(size / 10.f), 2, 6);
+    cv::circle(*image, d.candidate_px[i], radius, white, 1, cv::LINE_AA);
   }
   for (const auto& p : d.inlier_px) cv::circle(*image, p, 5, green, 3, cv::LINE_AA);
   cv::rectangle(*image, d.window, green, 2);
