@@ -68,6 +68,17 @@ std::string TailOfFile(const std::string& path, size_t max_lines) {
   return out;
 }
 
+// The iteration count of the last adjustment report in a COLMAP log ("   Iterations : 21").
+int LastIterations(const std::string& path) {
+  std::ifstream in(path);
+  int iterations = 0;
+  for (std::string line; std::getline(in, line);) {
+    const size_t at = line.find("Iterations :");
+    if (at != std::string::npos) iterations = std::atoi(line.c_str() + at + 12);
+  }
+  return iterations;
+}
+
 // Runs fn(i) for i in [0, n) on all cores; the first exception is rethrown.
 template <typename Fn>
 void ParallelFor(size_t n, Progress* progress, Fn fn) {
@@ -866,6 +877,7 @@ BundleReport AdjustWithColmap(const Capture& capture, const RectifiedStereo& rec
     result.removed_observations = RemoveOutliers(problem, options.max_reproj_px);
     for (const auto& o : problem->observations) result.num_observations += o.active ? 1 : 0;
     result.rms_after_px = problem->RmsError();
+    result.iterations = LastIterations(steps.back().value("log", std::string()));
     result.termination = "COLMAP " + options.mode + (options.rig ? " + rig" : "") + ": " +
                          std::to_string(m.frames_registered) + " of " +
                          std::to_string(used_frames) + " frames, " +

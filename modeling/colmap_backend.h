@@ -27,8 +27,11 @@
 //                to our first registered frame and made metric with the paper's SVD fit
 //                (FitScaleToStereo), then optionally `rig_bundle_adjuster` with the rig's
 //                baseline in the reconstruction's scale.
-// The default is triangulate + rig: measured on a rendered orbit it is the faster and the more
-// accurate of the two (see scripts/bench_colmap.sh and modeling/colmap_backend_test.cc).
+// The default is triangulate + rig, chosen by measurement (scripts/bench_colmap.sh, 48-frame
+// 1280x720 rendered orbit): trajectory RMS 1.53 mm, scale error 0.15 %, surface median 0.42 mm in
+// 1.1 s of COLMAP, against mapper + rig 1.49 mm / 0.14 % / 0.41 mm in 4.3 s; without the rig,
+// bundle_adjuster lets the scale and the right cameras drift (2.5 mm, and 93 mm on a 960x540
+// orbit) and mapper + SVD scale alone is twice as far off (3.1 mm, 0.43 %).
 //
 // The result is mapped back into the BundleProblem so the rest of the pipeline is unchanged:
 // poses of the frames' left images, for each of our tracks the COLMAP point holding most of its

@@ -10,6 +10,7 @@
 #include <regex>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "io/error.h"
 #include "io/model_io.h"
@@ -165,6 +166,7 @@ TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   const OrbitFixture& f = Orbit();
   BuildOptions o = ColmapBuild("triangulate", true);
   o.colmap.workspace = testing::TempDir() + "/aerograsp_colmap_test_ws";
+  o.colmap.write_images = false;  // Seconds of PNG writing; ColmapWorkspace.Export covers images.
   fs::remove_all(o.colmap.workspace);
   const BuildResult r = BuildModel(*f.capture, o, nullptr);
   const nlohmann::json& report = r.summary["backend"]["report"];
@@ -175,15 +177,36 @@ TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   ExpectCeresBounds(a);
   EXPECT_GT(r.model.num_points(), 200u);
   EXPECT_LT(r.summary["bundle_adjustment"]["rms_after_px"].get<double>(), 1.0);
+  EXPECT_GT(r.summary["bundle_adjustment"]["iterations"].get<int>(), 0) << "read from COLMAP's log";
   // The kept workspace holds COLMAP's inputs, outputs and logs.
   const fs::path ws(o.colmap.workspace);
   EXPECT_TRUE(fs::exists(ws / "database.db"));
-  EXPECT_TRUE(fs::exists(ws / "images/left/000000.png"));
-  EXPECT_TRUE(fs::exists(ws / "images/right" / f.renderer->frame(n - 1).name));
+  EXPECT_FALSE(fs::exists(ws / "images/left/000000.png"));
   EXPECT_TRUE(fs::exists(ws / "sparse/adjusted/points3D.bin"));
   EXPECT_TRUE(fs::exists(ws / "logs/point_triangulator.log"));
   EXPECT_TRUE(fs::exists(ws / "logs/rig_bundle_adjuster.log"));
-  // Keypoint index = stable-feature index, in COLMAP's pixel convention.
+  // Keypoint index = stable-feature index, in COLMAP's pixel convention (frame 0 recomputed).
+  {
+    const RectifiedStereo rect = RectifiedStereo::Compute(f.capture->calibration());
+    const StereoFrame frame = f.capture->Read(0);
+    cv::Mat left, right, left_gray, right_gray;
+    rect.Rectify(frame.left, frame.right, &left, &right);
+    cv::cvtColor(left, left_gray, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right, right_gray, cv::COLOR_BGR2GRAY);
+    const StereoFeatures s =
+        ComputeStereoFeatures(left_gray, right_gray, rect, FeatureExtractor(o.features), o.stereo);
+    const std::string db = (ws / "database.db").string();
+    const auto kl = ColmapDatabase::ReadKeypoints(db, 1), kr = ColmapDatabase::ReadKeypoints(db, 2);
+    ASSERT_EQ(kl.size(), s.size_pairs());
+    ASSERT_EQ(kr.size(), s.size_pairs());
+    for (size_t k = 0; k < s.size_pairs(); k += 17) {
+      EXPECT_FLOAT_EQ(kl[k].x(), s.left_px[k].x + 0.5f);
+      EXPECT_FLOAT_EQ(kl[k].y(), s.left_px[k].y + 0.5f);
+      EXPECT_FLOAT_EQ(kr[k].x(), s.right_px[k].x + 0.5f);
+    }
+    // Each frame's own stereo pairs are verified matches of its left and right image.
+    EXPECT_GT(ColmapDatabase::ReadMatches(db, 1, 2, true).size(), 50u);
+  }
   EXPECT_EQ(ColmapDatabase::CountRows((ws / "database.db").string(), "images"),
             static_cast<int64_t>(2 * n));
   EXPECT_EQ(ColmapDatabase::CountRows((ws / "database.db").string(), "cameras"), 2);
