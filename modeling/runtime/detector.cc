@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <random>
@@ -255,6 +256,65 @@ double ScaleWeight(const StereoFeatures& f, int q, double base_size) {
   return 1.0 / (scale * scale);
 }
 
+// Brute-force Hamming matching of binary descriptors (`words` 64-bit words per row): for each
+// query its nearest model row and the nearest distance among rows of OTHER model points (for the
+// ratio test). About ten times faster than cv::BFMatcher::knnMatch on 32-byte descriptors with a
+// hardware popcount, which x86 builds select at run time.
+struct HammingMatch {
+  int row = -1;
+  int best = std::numeric_limits<int>::max();
+  int second_other = std::numeric_limits<int>::max();
+};
+
+template <int kWords>
+inline __attribute__((always_inline)) void MatchHammingBody(const uint64_t* query, int num_queries,
+                                                            const uint64_t* model, int num_rows,
+                                                            int words, const uint32_t* point_of,
+                                                            HammingMatch* out) {
+  const int w = kWords > 0 ? kWords : words;
+  for (int q = 0; q < num_queries; ++q) {
+    const uint64_t* a = query + static_cast<size_t>(q) * w;
+    HammingMatch h;
+    uint32_t best_point = 0;
+    for (int r = 0; r < num_rows; ++r) {
+      const uint64_t* b = model + static_cast<size_t>(r) * w;
+      int d = 0;
+      for (int k = 0; k < w; ++k) d += __builtin_popcountll(a[k] ^ b[k]);
+      if (d >= h.second_other) continue;
+      const uint32_t point = point_of[r];
+      if (d < h.best) {
+        if (h.row >= 0 && point != best_point) h.second_other = h.best;
+        h.best = d;
+        h.row = r;
+        best_point = point;
+      } else if (point != best_point) {
+        h.second_other = d;
+      }
+    }
+    out[q] = h;
+  }
+}
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+__attribute__((target("popcnt"))) void MatchHammingPopcnt(const uint64_t* query, int num_queries,
+                                                          const uint64_t* model, int num_rows,
+                                                          int words, const uint32_t* point_of,
+                                                          HammingMatch* out) {
+  if (words == 4) return MatchHammingBody<4>(query, num_queries, model, num_rows, 4, point_of, out);
+  MatchHammingBody<0>(query, num_queries, model, num_rows, words, point_of, out);
+}
+#endif
+
+void MatchHamming(const uint64_t* query, int num_queries, const uint64_t* model, int num_rows,
+                  int words, const uint32_t* point_of, HammingMatch* out) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  static const bool popcnt = cv::checkHardwareSupport(CV_CPU_POPCNT);
+  if (popcnt) return MatchHammingPopcnt(query, num_queries, model, num_rows, words, point_of, out);
+#endif
+  if (words == 4) return MatchHammingBody<4>(query, num_queries, model, num_rows, 4, point_of, out);
+  MatchHammingBody<0>(query, num_queries, model, num_rows, words, point_of, out);
+}
+
 std::string FeatureKey(const FeatureOptions& options) {
   FeatureOptions copy = options;
   OptionRegistry registry;
@@ -373,6 +433,10 @@ struct Detector::Impl {
     std::vector<std::vector<int>> point_descriptors;
     cv::Mat guided_descriptors;
     bool binary = true;
+    // Built-in Hamming matcher (binary descriptors of whole 64-bit words, brute force): the
+    // descriptors as one continuous matrix and the words per row; 0 = use `matcher`.
+    cv::Mat hamming_model;
+    int hamming_words = 0;
     // Keypoint size at the finest scale (ORB's patch size); 0 = do not weight by scale.
     double base_size = 0;
     // Moving window state.
@@ -455,6 +519,10 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
       s.matcher = cv::makePtr<cv::BFMatcher>(extractor->norm_type());
     }
     s.binary = binary;
+    if (binary && !flann && model.descriptors.cols % 8 == 0) {
+      s.hamming_model = model.descriptors.clone();
+      s.hamming_words = model.descriptors.cols / 8;
+    }
     if (fo.detector() == "orb") s.base_size = 31;
     s.point_descriptors.resize(model.num_points());
     for (int i = 0; i < model.descriptors.rows; ++i) {
@@ -625,24 +693,41 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
   Stopwatch clock;
   std::vector<Correspondence> corr;
   if (f.size_pairs() > 0) {
-    std::vector<std::vector<cv::DMatch>> knn;
-    s.matcher->knnMatch(f.descriptors, knn, s.knn);
     std::map<uint32_t, std::pair<float, int>> best_for_point;  // point -> (distance, scene index)
-    for (const auto& candidates : knn) {
-      if (candidates.empty()) continue;
-      const cv::DMatch& best = candidates[0];
-      const uint32_t point = model.descriptor_point[best.trainIdx];
-      bool pass = true;
-      for (size_t k = 1; k < candidates.size(); ++k) {
-        if (model.descriptor_point[candidates[k].trainIdx] == point) continue;
-        pass = best.distance < options.match_ratio * candidates[k].distance;
-        break;
+    auto keep = [&](uint32_t point, float distance, int query) {
+      auto [pos, inserted] = best_for_point.emplace(point, std::make_pair(distance, query));
+      if (!inserted && distance < pos->second.first) pos->second = {distance, query};
+    };
+    if (s.hamming_words > 0) {
+      const cv::Mat& q = f.descriptors.isContinuous() ? f.descriptors : f.descriptors.clone();
+      std::vector<HammingMatch> matches(static_cast<size_t>(q.rows));
+      MatchHamming(q.ptr<uint64_t>(0), q.rows, s.hamming_model.ptr<uint64_t>(0),
+                   s.hamming_model.rows, s.hamming_words, model.descriptor_point.data(),
+                   matches.data());
+      for (int i = 0; i < q.rows; ++i) {
+        const HammingMatch& h = matches[static_cast<size_t>(i)];
+        if (h.row < 0) continue;
+        if (h.second_other < std::numeric_limits<int>::max() &&
+            !(h.best < options.match_ratio * h.second_other)) {
+          continue;
+        }
+        keep(model.descriptor_point[h.row], static_cast<float>(h.best), i);
       }
-      if (!pass) continue;
-      auto [pos, inserted] =
-          best_for_point.emplace(point, std::make_pair(best.distance, best.queryIdx));
-      if (!inserted && best.distance < pos->second.first)
-        pos->second = {best.distance, best.queryIdx};
+    } else {
+      std::vector<std::vector<cv::DMatch>> knn;
+      s.matcher->knnMatch(f.descriptors, knn, s.knn);
+      for (const auto& candidates : knn) {
+        if (candidates.empty()) continue;
+        const cv::DMatch& best = candidates[0];
+        const uint32_t point = model.descriptor_point[best.trainIdx];
+        bool pass = true;
+        for (size_t k = 1; k < candidates.size(); ++k) {
+          if (model.descriptor_point[candidates[k].trainIdx] == point) continue;
+          pass = best.distance < options.match_ratio * candidates[k].distance;
+          break;
+        }
+        if (pass) keep(point, best.distance, best.queryIdx);
+      }
     }
     corr.reserve(best_for_point.size());
     for (const auto& [point, match] : best_for_point) {

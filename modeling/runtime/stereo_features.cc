@@ -13,18 +13,45 @@
 namespace aerograsp {
 namespace {
 
-// Sub-pixel corner refinement; a keypoint that moves more than a pixel keeps its position.
-void RefineSubpixel(const cv::Mat& gray, std::vector<cv::KeyPoint>* kps) {
-  if (kps->empty()) return;
-  std::vector<cv::Point2f> pts;
-  for (const auto& k : *kps) pts.push_back(k.pt);
-  const std::vector<cv::Point2f> before = pts;
-  cv::cornerSubPix(gray, pts, cv::Size(3, 3), cv::Size(-1, -1),
+// Sub-pixel corner refinement; a point that moves more than a pixel keeps its position.
+void RefineSubpixel(const cv::Mat& gray, std::vector<cv::Point2f>* pts) {
+  if (pts->empty()) return;
+  const std::vector<cv::Point2f> before = *pts;
+  cv::cornerSubPix(gray, *pts, cv::Size(3, 3), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.01));
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const cv::Point2f d = pts[i] - before[i];
-    if (d.dot(d) <= 1.0f) (*kps)[i].pt = pts[i];
+  for (size_t i = 0; i < pts->size(); ++i) {
+    const cv::Point2f d = (*pts)[i] - before[i];
+    if (d.dot(d) > 1.0f) (*pts)[i] = before[i];
   }
+}
+
+// Refines both pixels of every kept pair, drops pairs that now break the row or disparity limits
+// and triangulates the rest again.
+void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
+                         const StereoMatchOptions& o, StereoFeatures* f) {
+  RefineSubpixel(left, &f->left_px);
+  RefineSubpixel(right, &f->right_px);
+  const double fb = rect.f * rect.baseline_m;
+  const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
+  StereoFeatures kept;
+  kept.num_left = f->num_left;
+  kept.num_right = f->num_right;
+  for (size_t i = 0; i < f->size_pairs(); ++i) {
+    const cv::Point2f pl = f->left_px[i], pr = f->right_px[i];
+    const double disparity = pl.x - pr.x;
+    if (std::abs(pl.y - pr.y) > o.max_row_diff_px || disparity < d_min || disparity > d_max) {
+      continue;
+    }
+    const double z = fb / disparity;
+    const double y = 0.5 * (pl.y + pr.y);
+    kept.left_px.push_back(pl);
+    kept.right_px.push_back(pr);
+    kept.size.push_back(f->size[i]);
+    kept.point_in_cam.emplace_back((pl.x - rect.cx) * z / rect.f, (y - rect.cy) * z / rect.f, z);
+    kept.descriptors.push_back(f->descriptors.row(static_cast<int>(i)));
+    kept.right_descriptors.push_back(f->right_descriptors.row(static_cast<int>(i)));
+  }
+  *f = std::move(kept);
 }
 
 bool IntegerDetector(const std::string& name) {
@@ -170,15 +197,23 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
   }
   extractor.Extract(left, roi, &lk, &ldesc);
   extractor.Extract(right, right_roi, &rk, &rdesc);
-  if (o.subpixel && IntegerDetector(extractor.options().detector())) {
-    RefineSubpixel(left, &lk);
-    RefineSubpixel(right, &rk);
-  }
-  if (timings) timings->features_ms = clock.ElapsedMs();
+  const double extract_ms = clock.ElapsedMs();
   clock.Restart();
   StereoFeatures out = MatchStereo(lk, ldesc, rk, rdesc, rect, o, extractor.norm_type());
+  double refine_ms = 0;
+  if (o.subpixel && IntegerDetector(extractor.options().detector())) {
+    // Only the kept pairs are refined (a fraction of the keypoints: cornerSubPix on every
+    // keypoint cost as much as the stereo matching); pairs that leave the stereo constraints
+    // after the refinement are dropped and the others triangulated again.
+    Stopwatch refine_clock;
+    RefinePairsSubpixel(left, right, rect, o, &out);
+    refine_ms = refine_clock.ElapsedMs();
+  }
   out.left_keypoints = std::move(lk);
-  if (timings) timings->matching_ms = clock.ElapsedMs();
+  if (timings) {
+    timings->features_ms = extract_ms + refine_ms;  // The refinement counts as feature work.
+    timings->matching_ms = clock.ElapsedMs() - refine_ms;
+  }
   return out;
 }
 

@@ -34,8 +34,9 @@ struct StereoMatchOptions {
   double max_l2 = 0.7;
   // Keep only mutual best matches.
   bool mutual = true;
-  // Refine keypoints of detectors without sub-pixel positions (FAST, ORB, GFTT, BRISK) with
-  // cv::cornerSubPix before matching.
+  // Refine the pixels of the kept pairs of detectors without sub-pixel positions (FAST, ORB,
+  // GFTT, BRISK) with cv::cornerSubPix after matching (pairs that then break the row/disparity
+  // limits are dropped); `left_keypoints` keep their detected positions.
   bool subpixel = true;
 
   bool Check(std::string* error) const;
