@@ -25,10 +25,15 @@ aerograsp_add_library(NAME aerograsp_modeling
   PRIVATE_LINK SQLite::SQLite3
 )
 
-aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc
-  LINK aerograsp_modeling aerograsp_synth)
+# Test support: rendered captures and the accuracy of a build against their truth.
+if(AEROGRASP_BUILD_TESTS)
+  aerograsp_add_library(NAME aerograsp_test_support SRCS testing/build_accuracy.cc
+    PUBLIC_LINK aerograsp_modeling aerograsp_synth GTest::gtest)
+endif()
+
+aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc LINK aerograsp_test_support)
 aerograsp_add_test(NAME modeling_colmap_io_test SRCS colmap_io_test.cc
   LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_backend_test SRCS colmap_backend_test.cc
-  LINK aerograsp_modeling aerograsp_synth)
+  LINK aerograsp_test_support)
 aerograsp_add_test(NAME modeling_build_euroc_test SRCS build_euroc_test.cc LINK aerograsp_modeling)

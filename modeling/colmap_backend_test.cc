@@ -19,6 +19,7 @@
 #include "modeling/colmap_database.h"
 #include "modeling/colmap_io.h"
 #include "modeling/synth/synth.h"
+#include "modeling/testing/build_accuracy.h"
 
 namespace aerograsp {
 namespace {
@@ -39,18 +40,11 @@ bool HaveColmap() {
   GTEST_SKIP() << "the colmap program is not installed (scripts/setup.sh " \
                   "installs Debian's colmap)"
 
-struct OrbitFixture {
-  std::string dir;
-  std::unique_ptr<SynthRenderer> renderer;
-  std::unique_ptr<Capture> capture;
-};
-
 // A 32-frame 1280x720 orbit, rendered once for the whole binary. (Smaller orbits miss the
 // bounds with either backend: 24 frames give 2.2-2.4 mm trajectory RMS, and 960x540 renders
 // about 0.3 % scale error even for the Ceres backend.)
-const OrbitFixture& Orbit() {
-  static OrbitFixture* f = [] {
-    auto* fx = new OrbitFixture;
+const RenderedCapture& Orbit() {
+  static const RenderedCapture* f = [] {
     SynthOptions o;
     o.kind = "model";
     // AEROGRASP_COLMAP_TEST_FRAMES / _WIDTH render other orbits (for measurements by hand).
@@ -59,12 +53,7 @@ const OrbitFixture& Orbit() {
     o.frames = frames ? std::atoi(frames) : 32;
     o.width = width ? std::atoi(width) : 1280;
     o.height = o.width * 9 / 16;
-    fx->dir = testing::TempDir() + "/aerograsp_colmap_test_orbit";
-    std::filesystem::remove_all(fx->dir);
-    RenderSynthCapture(o, fx->dir, true, nullptr);
-    fx->renderer = std::make_unique<SynthRenderer>(o);
-    fx->capture = Capture::Open(fx->dir);
-    return fx;
+    return RenderCapture(o, "aerograsp_colmap_test_orbit").release();
   }();
   return *f;
 }
@@ -76,62 +65,7 @@ const BuildResult& CeresOrbitModel() {
   return *r;
 }
 
-Eigen::Isometry3d ToIso(const cv::Matx44d& m) {
-  Eigen::Matrix4d e;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) e(r, c) = m(r, c);
-  return Eigen::Isometry3d(e);
-}
-
-struct Accuracy {
-  double trajectory_rms_m = 0;
-  double scale_error = 0;
-  double median_surface_m = 0;
-};
-
-// The measurement of modeling/build_test.cc: camera centres against the truth after a rigid fit
-// (RMS) and a similarity fit (scale), model points against the true surface (median).
-Accuracy Measure(const OrbitFixture& f, const BuildResult& r, const std::string& label) {
-  const RectifiedStereo rect = RectifiedStereo::Compute(f.capture->calibration());
-  const Eigen::Isometry3d left_from_rect = ToIso(rect.LeftFromLeftRect());
-  std::vector<Eigen::Vector3d> ours, truth;
-  for (size_t k = 0; k < r.cam_from_world.size(); ++k) {
-    ours.push_back((left_from_rect * r.cam_from_world[k]).inverse().translation());
-    truth.push_back(f.renderer->frame(static_cast<size_t>(r.frame_indices[k]))
-                        .left_from_object.inverse()
-                        .translation());
-  }
-  Accuracy a;
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  double s = 1;
-  EXPECT_TRUE(FitSimilarity(ours, truth, false, &R, &t, &s));
-  double sum = 0;
-  for (size_t k = 0; k < ours.size(); ++k) sum += (R * ours[k] + t - truth[k]).squaredNorm();
-  a.trajectory_rms_m = std::sqrt(sum / static_cast<double>(ours.size()));
-  FitSimilarity(ours, truth, true, &R, &t, &s);
-  a.scale_error = std::abs(s - 1.0);
-  const Eigen::Isometry3d gt_object_from_world =
-      f.renderer->frame(static_cast<size_t>(r.frame_indices[0])).left_from_object.inverse() *
-      left_from_rect * r.cam_from_world[0];
-  const Eigen::Isometry3d world_from_object = r.object_from_world.inverse();
-  std::vector<double> dist;
-  for (const auto& p : r.model.points_in_object) {
-    dist.push_back(DistanceToObjectSurface(
-        f.renderer->object(), gt_object_from_world * (world_from_object * p.cast<double>())));
-  }
-  std::sort(dist.begin(), dist.end());
-  a.median_surface_m = dist.empty() ? 1.0 : dist[dist.size() / 2];
-  std::printf(
-      "%-28s trajectory rms %.3f mm, scale error %.4f %%, surface median %.3f mm, "
-      "%zu points, %zu frames, bundle stage %.2f s\n",
-      label.c_str(), 1e3 * a.trajectory_rms_m, 100 * a.scale_error, 1e3 * a.median_surface_m,
-      r.model.num_points(), r.cam_from_world.size(),
-      r.summary["time_s"]["bundle_adjustment"].get<double>());
-  return a;
-}
-
-void ExpectCeresBounds(const Accuracy& a) {
+void ExpectCeresBounds(const BuildAccuracy& a) {
   EXPECT_LT(a.trajectory_rms_m, 0.002);
   EXPECT_LT(a.scale_error, 0.003);
   EXPECT_LT(a.median_surface_m, 0.001);
@@ -163,7 +97,7 @@ std::string ErrorOf(const std::function<void()>& fn) {
 
 TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   REQUIRE_COLMAP();
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   BuildOptions o = ColmapBuild("triangulate", true);
   o.colmap.workspace = testing::TempDir() + "/aerograsp_colmap_test_ws";
   o.colmap.write_images = false;  // Seconds of PNG writing; ColmapWorkspace.Export covers images.
@@ -173,7 +107,7 @@ TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   const size_t n = f.renderer->size();
   EXPECT_EQ(report["frames_registered"].get<size_t>(), n);
   EXPECT_EQ(r.cam_from_world.size(), n);
-  const Accuracy a = Measure(f, r, "colmap triangulate + rig");
+  const BuildAccuracy a = MeasureBuild(f, r, "colmap triangulate + rig");
   ExpectCeresBounds(a);
   EXPECT_GT(r.model.num_points(), 200u);
   EXPECT_LT(r.summary["bundle_adjustment"]["rms_after_px"].get<double>(), 1.0);
@@ -221,22 +155,22 @@ TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
 TEST(ColmapBackend, MapperWithRigMeetsTheCeresBounds) {
   // COLMAP's own incremental mapper on our matches, scaled by the SVD fit, then the rig fixed.
   REQUIRE_COLMAP();
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   const BuildResult r = BuildModel(*f.capture, ColmapBuild("mapper", true), nullptr);
   EXPECT_EQ(r.cam_from_world.size(), f.renderer->size());
-  ExpectCeresBounds(Measure(f, r, "colmap mapper + rig"));
+  ExpectCeresBounds(MeasureBuild(f, r, "colmap mapper + rig"));
   const nlohmann::json& report = r.summary["backend"]["report"];
   EXPECT_NEAR(report["stereo_check_scale"].get<double>(), 1.0, 0.01);
 }
 
 TEST(ColmapBackend, CeresReference) {
   // The in-process backend on the same capture, for the side-by-side numbers in the log.
-  const OrbitFixture& f = Orbit();
-  ExpectCeresBounds(Measure(f, CeresOrbitModel(), "ceres stereo"));
+  const RenderedCapture& f = Orbit();
+  ExpectCeresBounds(MeasureBuild(f, CeresOrbitModel(), "ceres stereo"));
 }
 
 TEST(ColmapBackend, MissingProgramIsAClearError) {
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   BuildOptions o = ColmapBuild("triangulate", true);
   o.colmap.program = "/nonexistent/bin/colmap";
   const std::string msg = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
@@ -248,7 +182,7 @@ TEST(ColmapBackend, MissingProgramIsAClearError) {
 }
 
 TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   BuildOptions o = ColmapBuild("triangulate", true);
   o.colmap.program =
       WriteScript("fake_colmap_fail", "echo \"fake colmap: $1 cannot run\" >&2\nexit 1");
@@ -266,7 +200,7 @@ TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
 TEST(ColmapBackend, CommandLineExitsNonZeroAndWritesNoModel) {
   const char* bin = std::getenv("AEROGRASP_BIN");
   if (!bin || !fs::exists(bin)) GTEST_SKIP() << "AEROGRASP_BIN (the aerograsp program) not built";
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   const std::string out = testing::TempDir() + "/aerograsp_colmap_cli.agm";
   const std::string fail = WriteScript("fake_colmap_fail_cli", "echo boom >&2\nexit 1");
   const std::string err = testing::TempDir() + "/aerograsp_colmap_cli.err";
@@ -291,7 +225,7 @@ TEST(ColmapBackend, ImportedColmapPosesGiveAMetricModel) {
   // A user's COLMAP model of the left images: true poses of the ORIGINAL left camera in an
   // arbitrary world frame and scale (x 3.7), an OPENCV camera, no points. --from-colmap must
   // recover the metric model.
-  const OrbitFixture& f = Orbit();
+  const RenderedCapture& f = Orbit();
   const std::string dir = testing::TempDir() + "/aerograsp_colmap_import";
   fs::remove_all(dir);
   ColmapReconstruction m;
@@ -331,7 +265,7 @@ TEST(ColmapBackend, ImportedColmapPosesGiveAMetricModel) {
   EXPECT_EQ(report["import"]["frames_matched"].get<size_t>(), f.renderer->size());
   EXPECT_NEAR(report["import"]["svd_scale"].get<double>(), 1 / colmap_units_per_metre,
               0.01 / colmap_units_per_metre);
-  ExpectCeresBounds(Measure(f, r, "imported COLMAP poses"));
+  ExpectCeresBounds(MeasureBuild(f, r, "imported COLMAP poses"));
 }
 
 TEST(ColmapWorkspace, ExportOpensInColmap) {
