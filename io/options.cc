@@ -28,6 +28,16 @@ void CheckRange(const OptionRegistry::Entry& e, double v) {
   }
 }
 
+OptionRegistry::Entry MakeEntry(const std::string& name, const std::string& help,
+                                OptionRegistry::Kind kind, void* target) {
+  OptionRegistry::Entry e;
+  e.name = name;
+  e.help = help;
+  e.kind = kind;
+  e.target = target;
+  return e;
+}
+
 }  // namespace
 
 std::string OptionRegistry::Entry::group() const {
@@ -51,24 +61,24 @@ OptionRegistry::Entry& OptionRegistry::AddEntry(Entry entry) {
 
 OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, bool* target,
                                            const std::string& help) {
-  return AddEntry(Entry{name, help, Kind::kBool, target});
+  return AddEntry(MakeEntry(name, help, Kind::kBool, target));
 }
 OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, int* target,
                                            const std::string& help) {
-  return AddEntry(Entry{name, help, Kind::kInt, target});
+  return AddEntry(MakeEntry(name, help, Kind::kInt, target));
 }
 OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, double* target,
                                            const std::string& help) {
-  return AddEntry(Entry{name, help, Kind::kDouble, target});
+  return AddEntry(MakeEntry(name, help, Kind::kDouble, target));
 }
 OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, std::string* target,
                                            const std::string& help) {
-  return AddEntry(Entry{name, help, Kind::kString, target});
+  return AddEntry(MakeEntry(name, help, Kind::kString, target));
 }
 OptionRegistry::Entry& OptionRegistry::AddChoice(const std::string& name, std::string* target,
                                                  const std::vector<std::string>& choices,
                                                  const std::string& help) {
-  Entry e{name, help, Kind::kChoice, target};
+  Entry e = MakeEntry(name, help, Kind::kChoice, target);
   e.choices = choices;
   return AddEntry(std::move(e));
 }

@@ -46,7 +46,7 @@ TEST(RectifiedStereo, RowsCorrespondAndDisparityGivesDepth) {
   EXPECT_GT(r.f, 300);
   const cv::Matx33d R1 = r.left_rect_from_left_R;
   EXPECT_NEAR(cv::determinant(R1), 1.0, 1e-9);
-  for (const cv::Vec3d p :
+  for (const cv::Vec3d& p :
        {cv::Vec3d(0.1, -0.05, 1.0), cv::Vec3d(-0.3, 0.2, 2.5), cv::Vec3d(0, 0, 0.6)}) {
     std::vector<cv::Point3d> in_left = {cv::Point3d(p)};
     std::vector<cv::Point2d> px_l, px_r, rect_l, rect_r;
