@@ -28,7 +28,10 @@ std::string FormatBuildSummary(const nlohmann::json& s) {
                 Num(s, "pairs", "verified"), Num(s, "pairs", "tried"), Num(s, "pairs", "sequential"),
                 Num(s, "pairs", "loop"), Num(s, "tracks", "kept"), Num(s, "tracks", "k"),
                 Num(s, "tracks", "shorter_than_k"), Num(s, "tracks", "inconsistent"),
-                s.value("bundle_adjustment", nlohmann::json::object()).value("mode", "").c_str(),
+                (s.contains("backend") && s["backend"].value("name", "") == "colmap"
+                     ? std::string("colmap")
+                     : s.value("bundle_adjustment", nlohmann::json::object()).value("mode", ""))
+                    .c_str(),
                 Num(s, "bundle_adjustment", "rms_before_px"), Num(s, "bundle_adjustment", "rms_after_px"),
                 Num(s, "bundle_adjustment", "iterations"),
                 Num(s, "bundle_adjustment", "removed_observations"));
