@@ -159,7 +159,8 @@ bool RigidFromPairs(const std::vector<Correspondence>& c, const std::vector<int>
 
 // Hamming distance of two binary descriptor rows, or L2 of two unit-normalised float rows.
 double RowDistance(const cv::Mat& a, const cv::Mat& b, bool binary) {
-  return cv::norm(a, b, binary ? cv::NORM_HAMMING : cv::NORM_L2);
+  if (binary) return HammingDistance(a.ptr<uint8_t>(0), b.ptr<uint8_t>(0), a.cols);
+  return cv::norm(a, b, cv::NORM_L2);
 }
 
 // 3D-3D RANSAC on the stereo points: minimal samples of three correspondences whose pairwise
@@ -369,7 +370,7 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.match_ratio", &match_ratio, "Lowe ratio for scene-to-model matching")
       .Range(0.1, 1.0);
   r->AddChoice("detect.matcher", &matcher, {"auto", "brute", "flann"},
-               "Descriptor matcher (auto: brute force for binary, FLANN for float)");
+               "Descriptor matcher (auto = brute: exact; flann: LSH or k-d trees, approximate)");
   r->Add("detect.max_features", &max_features, "Most keypoints per image (0 = the model's)").Min(0);
   r->Add("detect.pnp_reprojection_px", &pnp_reprojection_px,
          "PnP RANSAC: largest inlier reprojection error, px")
@@ -505,7 +506,7 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
       throw Error(who + ": descriptors of type " + std::to_string(model.descriptors.type()) +
                   " do not fit its feature type " + fo.type);
     }
-    const bool flann = options.matcher == "flann" || (options.matcher == "auto" && !binary);
+    const bool flann = options.matcher == "flann";
     if (flann) {
       if (binary) {
         s.matcher =

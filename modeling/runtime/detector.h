@@ -6,9 +6,8 @@
 //   2. compute the model's feature type in both rectified images inside the model's search
 //      window and keep the stereo-consistent pairs (ComputeStereoFeatures, the modeling filter);
 //      models of the same feature type and window share this work,
-//   3. match the kept left descriptors to the model's descriptors (brute force or FLANN — LSH for
-//      binary, k-d trees for float descriptors) with Lowe's ratio test against the best
-//      descriptor of another model point,
+//   3. match the kept left descriptors to the model's descriptors (exact brute force by default,
+//      or FLANN) with Lowe's ratio test against the best descriptor of another model point,
 //   4. pose hypotheses (`hypotheses`): by default a 3D-3D RANSAC on the stereo points (minimal
 //      samples of three matches drawn along their pairwise-distance consistency graph, a rigid
 //      fit, inliers that agree in 3D and reproject in both images) and then cv::solvePnPRansac
@@ -60,7 +59,9 @@ struct StereoFrame;
 struct DetectorOptions {
   // Lowe ratio for scene-to-model matching (best / best of another model point).
   double match_ratio = 0.9;
-  // Matcher: auto (brute force for binary descriptors, FLANN for float) | brute | flann.
+  // Matcher: auto | brute (both exact brute force; binary descriptors through a built-in popcount
+  // matcher) | flann (LSH for binary, k-d trees for float; approximate: with SIFT on FAST
+  // keypoints it lost nearly every match, 0 of 17 frames found against 9 with brute force).
   std::string matcher = "auto";
   // Most keypoints per image; 0 = the model's feature configuration.
   int max_features = 0;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "io/error.h"
@@ -88,6 +90,37 @@ void StereoMatchOptions::Register(OptionRegistry* r) {
          "Refine integer keypoint positions (FAST/ORB/GFTT/BRISK) to sub-pixel");
 }
 
+namespace {
+
+inline int HammingWords(const uint8_t* a, const uint8_t* b, int bytes) {
+  int d = 0;
+  int i = 0;
+  for (; i + 8 <= bytes; i += 8) {
+    uint64_t x, y;
+    std::memcpy(&x, a + i, 8);
+    std::memcpy(&y, b + i, 8);
+    d += __builtin_popcountll(x ^ y);
+  }
+  for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
+  return d;
+}
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+__attribute__((target("popcnt"))) int HammingPopcnt(const uint8_t* a, const uint8_t* b, int bytes) {
+  return HammingWords(a, b, bytes);
+}
+const bool kHasPopcnt = cv::checkHardwareSupport(CV_CPU_POPCNT);
+#endif
+
+}  // namespace
+
+int HammingDistance(const uint8_t* a, const uint8_t* b, int bytes) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  if (kHasPopcnt) return HammingPopcnt(a, b, bytes);
+#endif
+  return HammingWords(a, b, bytes);
+}
+
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type) {
   if (norm_type == cv::NORM_HAMMING) return cv::norm(a, b, cv::NORM_HAMMING);
   const double na = cv::norm(a), nb = cv::norm(b);
@@ -116,7 +149,10 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
     for (int i = 0; i < ld.rows; ++i) cv::normalize(ld.row(i), ld.row(i));
     for (int i = 0; i < rd.rows; ++i) cv::normalize(rd.row(i), rd.row(i));
   }
-  auto dist = [&](int l, int r) {
+  const bool bytes_hamming = norm_type == cv::NORM_HAMMING && ld.type() == CV_8U &&
+                             rd.type() == CV_8U && ld.cols == rd.cols;
+  auto dist = [&](int l, int r) -> double {
+    if (bytes_hamming) return HammingDistance(ld.ptr<uint8_t>(l), rd.ptr<uint8_t>(r), ld.cols);
     return norm_type == cv::NORM_HAMMING ? cv::norm(ld.row(l), rd.row(r), cv::NORM_HAMMING)
                                          : cv::norm(ld.row(l), rd.row(r), cv::NORM_L2);
   };

@@ -7,6 +7,7 @@
 // (`point_in_cam`). The same filter serves the modeling stage and the online detector.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -79,5 +80,9 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left_rect_gray, const cv::Ma
 
 // Descriptor distance in the units of StereoMatchOptions (bits, or L2).
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type);
+
+// Hamming distance of two binary descriptors of `bytes` bytes (hardware popcount where the CPU
+// has one; the same bits as cv::norm(NORM_HAMMING), without its per-call cost).
+int HammingDistance(const uint8_t* a, const uint8_t* b, int bytes);
 
 }  // namespace aerograsp
