@@ -109,7 +109,8 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   t << std::fixed << std::setprecision(1);
   t << "\n"
     << fo.type << ", " << rect.width << "x" << rect.height << ", " << frames.size() << " frames x "
-    << s.repeats << ", " << models.size() << " model(s)\n\n";
+    << s.repeats << ", " << models.size() << " model(s), hypotheses " << s.detector.hypotheses
+    << "\n\n";
   t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
        "fps | found | total / floor |\n";
   t << "|---|---|---|---|---|---|---|---|---|---|\n";

@@ -74,7 +74,8 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
   time_table << std::fixed << std::setprecision(1);
   error_table << std::fixed << std::setprecision(2);
   time_table << "\nPnP time (RANSAC + stereo check + refinement), mean ms per frame; " << n
-             << " frames, method " << s.detector.pnp_method << "\n\n| confidence |";
+             << " frames, method " << s.detector.pnp_method << ", hypotheses "
+             << s.detector.hypotheses << "\n\n| confidence |";
   error_table << "\nPose error (median centre error mm / median rotation deg / found frames)\n\n"
               << "| confidence |";
   for (double r : reprojections) {
