@@ -363,6 +363,9 @@ bool DetectorOptions::Check(std::string* error) const {
     return fail("detect.window_margin_px/_ratio and detect.window_motion_gain must be >= 0");
   }
   if (window_min_px < 8) return fail("detect.window_min_px must be at least 8");
+  if (window_max_features != 0 && window_max_features < 10) {
+    return fail("detect.window_max_features must be 0 or at least 10");
+  }
   return true;
 }
 
@@ -418,6 +421,9 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.predict_motion", &predict_motion,
          "Shift the window by the last inter-frame motion");
   r->Add("detect.window_min_px", &window_min_px, "Smallest window side, px").Min(8);
+  r->Add("detect.window_max_features", &window_max_features,
+         "Most keypoints per image inside a search window (0 = as in the whole frame)")
+      .Min(0);
   r->Add("detect.retry_full_frame", &retry_full_frame,
          "When the windowed search fails, search the whole frame at once");
 }
@@ -426,6 +432,9 @@ struct Detector::Impl {
   struct ModelState {
     std::shared_ptr<FeatureExtractor> extractor;
     std::string feature_key;
+    // The extractor used inside a search window (fewer features: window_max_features).
+    std::shared_ptr<FeatureExtractor> window_extractor;
+    std::string window_feature_key;
     cv::Ptr<cv::DescriptorMatcher> matcher;
     int knn = 2;
     std::vector<Eigen::Vector3d> corners_in_object;
@@ -501,6 +510,16 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
     auto& extractor = extractors[s.feature_key];
     if (!extractor) extractor = std::make_shared<FeatureExtractor>(fo);
     s.extractor = extractor;
+    s.window_extractor = extractor;
+    s.window_feature_key = s.feature_key;
+    if (options.window_max_features > 0 && options.window_max_features < fo.max_features) {
+      FeatureOptions window_fo = fo;
+      window_fo.max_features = options.window_max_features;
+      s.window_feature_key = FeatureKey(window_fo);
+      auto& window_extractor = extractors[s.window_feature_key];
+      if (!window_extractor) window_extractor = std::make_shared<FeatureExtractor>(window_fo);
+      s.window_extractor = window_extractor;
+    }
     const bool binary = extractor->binary();
     if (binary != (model.descriptors.type() == CV_8U)) {
       throw Error(who + ": descriptors of type " + std::to_string(model.descriptors.type()) +
@@ -637,16 +656,17 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
     Impl::ModelState& s = d.states[m];
     Stopwatch model_clock;
     auto run = [&](const cv::Rect& window) {
+      const bool whole = window == d.full;
       std::ostringstream key;
-      key << s.feature_key << "|" << window.x << "," << window.y << "," << window.width << ","
-          << window.height;
+      key << (whole ? s.feature_key : s.window_feature_key) << "|" << window.x << "," << window.y
+          << "," << window.width << "," << window.height;
       auto it = cache.find(key.str());
       bool computed = false;
       if (it == cache.end()) {
         Cached c;
-        const cv::Rect roi = window == d.full ? cv::Rect() : window;
-        c.features = ComputeStereoFeatures(left_rect, right_rect, d.rectified, *s.extractor,
-                                           d.stereo_options, roi, &c.timings);
+        c.features = ComputeStereoFeatures(
+            left_rect, right_rect, d.rectified, whole ? *s.extractor : *s.window_extractor,
+            d.stereo_options, whole ? cv::Rect() : window, &c.timings);
         it = cache.emplace(key.str(), std::move(c)).first;
         computed = true;
       }

@@ -110,6 +110,9 @@ struct DetectorOptions {
   bool predict_motion = true;
   // Smallest window side, px.
   int window_min_px = 96;
+  // Most keypoints per image inside a search window (0 = as many as in the whole frame): the
+  // window holds mostly the object, so fewer keypoints still cover it and cost less to describe.
+  int window_max_features = 1000;
   // When the windowed search fails, search the whole frame in the same frame (instead of from
   // the next frame on, as Algorithm 2 does).
   bool retry_full_frame = true;
