@@ -10,56 +10,15 @@
 #include "io/calibration.h"
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/testing/test_util.h"
 
 namespace aerograsp {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path SharedData() {
-  const char* root = std::getenv("AEROGRASP_SOURCE_DIR");
-  return fs::path(root ? root : ".") / ".." / "shared" / "data";
-}
-
-#define REQUIRE_SHARED_DATA(sub)                                               \
-  if (!fs::exists(SharedData() / sub)) {                                       \
-    GTEST_SKIP() << "shared data not found: " << (SharedData() / sub).string() \
-                 << " (tests on real files need ../shared/data)";              \
-  }
-
-class TempDir {
- public:
-  TempDir() {
-    path_ = fs::temp_directory_path() / ("aerograsp_calib_test_" + std::to_string(::getpid()) +
-                                         "_" + std::to_string(counter_++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const fs::path& path() const { return path_; }
-  std::string Write(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ / name) << text;
-    return (path_ / name).string();
-  }
-
- private:
-  static inline int counter_ = 0;
-  fs::path path_;
-};
-
-// Expects `f` to throw Error whose message contains every one of `parts`.
-template <typename F>
-void ExpectError(F f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no Error thrown";
-  } catch (const Error& e) {
-    for (const std::string& p : parts) {
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos)
-          << "message '" << e.what() << "' lacks '" << p << "'";
-    }
-  }
-}
+using testing_util::ExpectError;
+using testing_util::SharedData;
+using testing_util::TempDir;
 
 StereoCalibration ExampleCalibration() {
   StereoCalibration c;

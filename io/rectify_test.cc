@@ -8,22 +8,15 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/testing/test_util.h"
 
 namespace aerograsp {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path SharedData() {
-  const char* root = std::getenv("AEROGRASP_SOURCE_DIR");
-  return fs::path(root ? root : ".") / ".." / "shared" / "data";
-}
-
-#define REQUIRE_SHARED_DATA(sub)                                               \
-  if (!fs::exists(SharedData() / sub)) {                                       \
-    GTEST_SKIP() << "shared data not found: " << (SharedData() / sub).string() \
-                 << " (tests on real files need ../shared/data)";              \
-  }
+using testing_util::ExpectError;
+using testing_util::SharedData;
+using testing_util::TempDir;
 
 StereoCalibration Rig() {
   StereoCalibration c;
