@@ -13,47 +13,10 @@
 #include "io/options.h"
 #include "io/progress.h"
 #include "io/rectify.h"
+#include "modeling/parallel.h"
 
 namespace aerograsp {
 namespace {
-
-int ThreadCount(int requested) {
-  return requested > 0 ? requested : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-}
-
-// Runs fn(i, worker) for i in [0, n) on `threads` workers; progress advances under a lock. The first
-// exception thrown by any worker is rethrown here.
-template <typename Fn>
-void ParallelFor(size_t n, int threads, Progress* progress, Fn fn) {
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex mutex;
-  std::exception_ptr error;
-  auto worker = [&](int id) {
-    for (;;) {
-      const size_t i = next.fetch_add(1);
-      if (i >= n) return;
-      try {
-        {
-          std::lock_guard<std::mutex> lock(mutex);
-          if (error) return;
-        }
-        CheckCancelled(progress);
-        fn(i, id);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        return;
-      }
-      std::lock_guard<std::mutex> lock(mutex);
-      Advance(progress, done.fetch_add(1) + 1);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min<int>(threads, static_cast<int>(n)); ++t) pool.emplace_back(worker, t);
-  worker(0);
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 std::array<uint8_t, 3> SampleRgb(const cv::Mat& bgr, const cv::Point2f& p) {
   const int x = std::clamp(cvRound(p.x), 0, bgr.cols - 1), y = std::clamp(cvRound(p.y), 0, bgr.rows - 1);

@@ -1,5 +1,7 @@
 #include "modeling/colmap_backend.h"
 
+#include "modeling/parallel.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -79,37 +81,6 @@ int LastIterations(const std::string& path) {
   return iterations;
 }
 
-// Runs fn(i) for i in [0, n) on all cores; the first exception is rethrown.
-template <typename Fn>
-void ParallelFor(size_t n, Progress* progress, Fn fn) {
-  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex mutex;
-  std::exception_ptr error;
-  auto worker = [&] {
-    for (size_t i; (i = next.fetch_add(1)) < n;) {
-      try {
-        {
-          std::lock_guard<std::mutex> lock(mutex);
-          if (error) return;
-        }
-        CheckCancelled(progress);
-        fn(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        return;
-      }
-      std::lock_guard<std::mutex> lock(mutex);
-      Advance(progress, done.fetch_add(1) + 1);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min<int>(threads, static_cast<int>(n)); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 // A workspace folder: the one asked for, or a fresh temporary one.
 struct Workspace {
@@ -246,7 +217,7 @@ void WriteWorkspaceInputs(const Capture& capture, const RectifiedStereo& rect,
     for (size_t f = 0; f < n; ++f)
       if (layout.left_id[f]) todo.push_back(f);
     BeginStage(progress, "colmap workspace: rectified images", todo.size());
-    ParallelFor(todo.size(), progress, [&](size_t i) {
+    ParallelFor(todo.size(), ThreadCount(0), progress, [&](size_t i, int) {
       const size_t f = todo[i];
       const StereoFrame frame = capture.Read(static_cast<size_t>(frame_indices[f]));
       cv::Mat left, right;
@@ -960,7 +931,7 @@ nlohmann::json ExportColmapWorkspace(const Model& model, const std::string& dir,
   auto image_id = [](size_t v, int camera) { return static_cast<uint32_t>(2 * v + 1 + camera); };
 
   BeginStage(progress, "colmap workspace: rectified images", nv);
-  ParallelFor(nv, progress, [&](size_t v) {
+  ParallelFor(nv, ThreadCount(0), progress, [&](size_t v, int) {
     const StereoFrame frame = capture->Read(frame_of_view[v]);
     cv::Mat left, right;
     rect.Rectify(frame.left, frame.right, &left, &right);
