@@ -157,6 +157,18 @@ bool RigidFromPairs(const std::vector<Correspondence>& c, const std::vector<int>
   return R->allFinite() && t->allFinite();
 }
 
+// A float copy of `descriptors` with every row scaled to unit L2 norm (zero rows stay zero).
+cv::Mat UnitRows(const cv::Mat& descriptors) {
+  cv::Mat out;
+  descriptors.convertTo(out, CV_32F);
+  if (out.data == descriptors.data) out = out.clone();
+  for (int i = 0; i < out.rows; ++i) {
+    const double n = cv::norm(out.row(i));
+    if (n > 0) out.row(i) *= 1.0 / n;
+  }
+  return out;
+}
+
 // Hamming distance of two binary descriptor rows, or L2 of two unit-normalised float rows.
 double RowDistance(const cv::Mat& a, const cv::Mat& b, bool binary) {
   if (binary) return HammingDistance(a.ptr<uint8_t>(0), b.ptr<uint8_t>(0), a.cols);
@@ -553,14 +565,10 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
       }
       s.point_descriptors[point].push_back(i);
     }
-    s.guided_descriptors = model.descriptors;
-    if (!binary) {
-      model.descriptors.convertTo(s.guided_descriptors, CV_32F);
-      for (int i = 0; i < s.guided_descriptors.rows; ++i) {
-        cv::normalize(s.guided_descriptors.row(i), s.guided_descriptors.row(i));
-      }
-    }
-    s.matcher->add(std::vector<cv::Mat>{model.descriptors});
+    // Float descriptors are matched unit-normalised, in the units of the L2 bounds; the model's
+    // own descriptors stay as they are.
+    s.guided_descriptors = binary ? model.descriptors : UnitRows(model.descriptors);
+    s.matcher->add(std::vector<cv::Mat>{s.guided_descriptors});
     s.matcher->train();
     // Several descriptors per point: look further for the best of another point.
     s.knn = model.descriptors.rows > static_cast<int>(model.num_points()) ? 4 : 2;
@@ -736,7 +744,7 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
       }
     } else {
       std::vector<std::vector<cv::DMatch>> knn;
-      s.matcher->knnMatch(f.descriptors, knn, s.knn);
+      s.matcher->knnMatch(UnitRows(f.descriptors), knn, s.knn);
       for (const auto& candidates : knn) {
         if (candidates.empty()) continue;
         const cv::DMatch& best = candidates[0];
@@ -950,11 +958,7 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
     const int cy = std::clamp(static_cast<int>(f.left_px[q].y / radius), 0, rows - 1);
     cells[static_cast<size_t>(cy * cols + cx)].push_back(static_cast<int>(q));
   }
-  cv::Mat scene = f.descriptors;
-  if (!s.binary) {
-    f.descriptors.convertTo(scene, CV_32F);
-    for (int i = 0; i < scene.rows; ++i) cv::normalize(scene.row(i), scene.row(i));
-  }
+  const cv::Mat scene = s.binary ? f.descriptors : UnitRows(f.descriptors);
   // Best (distance, model point) for every scene feature.
   std::vector<std::pair<double, int>> best(f.size_pairs(), {max_distance, -1});
   for (size_t point = 0; point < model.num_points(); ++point) {

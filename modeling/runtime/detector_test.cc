@@ -185,6 +185,29 @@ TEST(Detector, RandomCaptureOrbAccuracy) {
   ExpectAccuracy(Summarise(outcomes), "orb random 960x540");
 }
 
+// Float descriptors (SIFT on FAST corners) through the same detector: the scene and model
+// descriptors are compared unit-normalised, as the L2 bounds expect.
+TEST(Detector, RandomCaptureFastSiftAccuracy) {
+  const Model& model = TruthModel("fast+sift");
+  ASSERT_EQ(model.descriptors.type(), CV_32F);
+  SynthOptions so = Random(48, 11);
+  so.occluded_ratio = 0.4;
+  const Summary s = Summarise(RenderAndDetect(so, {model}));
+  ASSERT_FALSE(s.centre_mm.empty());
+  std::printf("fast+sift random 960x540: unoccluded %d/%d, occluded %d/%d, absent %d/%d; centre "
+              "median %.2f mm, rotation median %.3f deg\n",
+              s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found,
+              s.absent, Median(s.centre_mm), Median(s.rotation_deg));
+  // Measured: 21/22 clear and 10/19 occluded frames, no false detection, medians 0.9 mm and
+  // 0.44 deg. FAST is single-scale, so SIFT on its corners is not scale invariant and the views
+  // far from the model's orbits are missed; ORB is the detector of the accuracy goals above.
+  EXPECT_GE(s.unoccluded_found, 0.9 * s.unoccluded);
+  EXPECT_GE(s.occluded_found, 0.4 * s.occluded);
+  EXPECT_EQ(s.absent_found, 0);
+  EXPECT_LT(Median(s.centre_mm), 3.0);
+  EXPECT_LT(Median(s.rotation_deg), 1.0);
+}
+
 // The paper's pipeline (PnP RANSAC on every match, no guided matching) on the same frames: the
 // 3D-3D hypotheses and guided matching are what find the far and occluded views.
 TEST(Detector, StereoHypothesesFindMoreThanPnpAlone) {
