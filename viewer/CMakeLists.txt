@@ -1,12 +1,12 @@
 # VTK scene code of the studio (no Qt): model points, cameras, object frame, support plane,
-# grippers, picking, cropping.
+# grippers, picking, cropping, the grasp orientation handle.
 find_package(VTK 9 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonTransforms FiltersCore FiltersGeneral FiltersSources
   GUISupportQt InteractionStyle InteractionWidgets RenderingAnnotation RenderingCore
   RenderingOpenGL2 IOImage)
 
 aerograsp_add_library(NAME aerograsp_viewer
-  SRCS scene.cc
+  SRCS scene.cc grasp_handle.cc
   PUBLIC_LINK aerograsp_grasp ${VTK_LIBRARIES}
 )
 vtk_module_autoinit(TARGETS aerograsp_viewer MODULES ${VTK_LIBRARIES})

@@ -79,6 +79,7 @@ vtkRenderer* ModelScene::renderer() const { return renderer_.Get(); }
 void ModelScene::Clear() {
   renderer_->RemoveAllViewProps();
   grasp_actors_.clear();
+  drawn_grasps_.clear();
   suggestion_actors_.clear();
   num_points_ = 0;
   num_frustums_ = 0;
@@ -279,6 +280,7 @@ std::vector<vtkSmartPointer<vtkActor>> ModelScene::MakeGrippers(
 void ModelScene::SetGrasps(const std::vector<Grasp>& grasps, int selected,
                            const GripperOptions& gripper) {
   for (auto& a : grasp_actors_) renderer_->RemoveActor(a);
+  drawn_grasps_ = grasps;
   grasp_actors_ = MakeGrippers(grasps, selected, gripper, {0.3, 0.9, 0.4}, {1.0, 1.0, 0.2}, 1.0);
 }
 

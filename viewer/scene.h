@@ -74,6 +74,8 @@ class ModelScene {
   int num_frustums() const { return num_frustums_; }
   int num_grasp_actors() const { return static_cast<int>(grasp_actors_.size()); }
   int num_suggestion_actors() const { return static_cast<int>(suggestion_actors_.size()); }
+  // The grasps the grippers are drawn at now (SetGrasps).
+  const std::vector<Grasp>& drawn_grasps() const { return drawn_grasps_; }
 
  private:
   void UpdateColors();
@@ -91,6 +93,7 @@ class ModelScene {
   vtkSmartPointer<vtkPointPicker> picker_;
   std::vector<vtkSmartPointer<vtkActor>> grasp_actors_;
   std::vector<vtkSmartPointer<vtkActor>> suggestion_actors_;
+  std::vector<Grasp> drawn_grasps_;
 
   std::vector<std::array<uint8_t, 3>> image_colors_;
   std::vector<uint32_t> observation_counts_;

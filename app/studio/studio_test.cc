@@ -7,7 +7,12 @@
 
 #include <QVTKOpenGLNativeWidget.h>
 #include <gtest/gtest.h>
+#include <vtkBoxRepresentation.h>
+#include <vtkBoxWidget2.h>
+#include <vtkCamera.h>
 #include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <Eigen/Geometry>
 #include <QApplication>
 #include <QLineEdit>
 #include <QSurfaceFormat>
@@ -19,6 +24,7 @@
 #include "app/studio/studio_window.h"
 #include "io/error.h"
 #include "io/model_io.h"
+#include "viewer/grasp_handle.h"
 #include "viewer/scene.h"
 
 namespace aerograsp {
@@ -92,6 +98,45 @@ int ClickAModelPoint(StudioWindow* w) {
     return static_cast<int>(i);
   }
   return -1;
+}
+
+// The widget pixel (Qt, top-left origin) of a display point (VTK, bottom-left origin).
+QPoint WidgetPixel(StudioWindow* w, const Eigen::Vector2d& display) {
+  const int* size = w->view()->renderWindow()->GetSize();
+  const double ratio = w->view()->devicePixelRatioF();
+  return QPoint(static_cast<int>(std::lround(display.x() / ratio)),
+                static_cast<int>(std::lround((size[1] - 1 - display.y()) / ratio)));
+}
+
+QPoint WidgetPixelOf(StudioWindow* w, const Eigen::Vector3d& point_in_object) {
+  return WidgetPixel(w, w->scene()->WorldToDisplay(point_in_object));
+}
+
+// A left-button drag on the 3D view through Qt's mouse events (QVTKOpenGLNativeWidget hands them
+// to the VTK interactor): press at `path[0]`, move through the rest, release at the last point.
+// `during` runs after the last move, before the release.
+void DragOnView(StudioWindow* w, const std::vector<QPoint>& path,
+                const std::function<void()>& during = nullptr) {
+  QWidget* view = w->view();
+  QTest::mousePress(view, Qt::LeftButton, Qt::NoModifier, path.front());
+  for (size_t i = 1; i < path.size(); ++i) {
+    QMouseEvent move(QEvent::MouseMove, path[i], view->mapToGlobal(path[i]), Qt::NoButton,
+                     Qt::LeftButton, Qt::NoModifier);
+    QApplication::sendEvent(view, &move);
+  }
+  if (during) during();
+  QTest::mouseRelease(view, Qt::LeftButton, Qt::NoModifier, path.back());
+  QApplication::processEvents();
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI;
+}
+
+void ExpectOrthonormal(const Grasp& g) {
+  EXPECT_NEAR(g.approach_in_object.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(g.closing_in_object.norm(), 1.0, 1e-12);
+  EXPECT_LT(std::abs(g.approach_in_object.dot(g.closing_in_object)), 1e-12);
 }
 
 double NearestPointDistance(const Model& model, const Eigen::Vector3d& p) {
@@ -297,6 +342,132 @@ TEST(Studio, SuggestAndAcceptAGrasp) {
   EXPECT_LT(w.model().num_points(), TrueBoxModel().num_points());
   w.undo_stack()->undo();
   EXPECT_EQ(w.model().num_points(), TrueBoxModel().num_points());
+}
+
+// The orientation handle, dragged with the mouse: the closing handle from a top view (the drag
+// plane is then orthogonal to the approach axis, so the turn is exact), then the approach handle
+// in the default view along an arc about the viewing direction (which keeps the handle in its
+// drag plane). Each release is one undo step; undo restores the axes exactly.
+TEST(Studio, DragTheGraspOrientationHandle) {
+  App();
+  const fs::path file = TempDir("handle") / "true_box.agm";
+  WriteModel(TrueBoxModel(), file.string());
+  StudioWindow w(TestSettings("handle"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  w.tabs()->setCurrentIndex(2);
+  const Grasp g0 = MakeGrasp("top", {0.01, 0, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.11);
+  ASSERT_TRUE(w.AddGraspEdit(g0, &error)) << error.toStdString();
+  ASSERT_EQ(w.selected_grasp(), 0);
+  GraspHandle* handle = w.grasp_handle();
+  ASSERT_TRUE(handle->visible());
+  const int steps_before = w.undo_stack()->count();
+
+  // 1. Closing axis, seen from straight above the grasp.
+  vtkCamera* camera = w.scene()->renderer()->GetActiveCamera();
+  const Eigen::Vector3d p = g0.position_in_object;
+  camera->SetFocalPoint(p.data());
+  camera->SetPosition(p.x(), p.y(), p.z() + 0.6);
+  camera->SetViewUp(0, 1, 0);
+  w.scene()->renderer()->ResetCameraClippingRange();
+  w.RenderView();
+  const double turn_deg = 40;
+  const Eigen::Vector3d c_target =
+      Eigen::AngleAxisd(turn_deg * M_PI / 180, g0.approach_in_object) * g0.closing_in_object;
+  const Eigen::Vector3d h0 = GraspHandle::ClosingHandlePoint(g0);
+  EXPECT_LT((handle->HandlePosition(GraspHandle::Part::kClosing) - h0).norm(), 1e-9);
+  const double lc = (h0 - p).norm();
+  std::vector<QPoint> path;
+  for (int k = 0; k <= 8; ++k) {
+    const Eigen::Vector3d c =
+        Eigen::AngleAxisd(k / 8.0 * turn_deg * M_PI / 180, g0.approach_in_object) *
+        g0.closing_in_object;
+    path.push_back(WidgetPixelOf(&w, p + lc * c));
+  }
+  DragOnView(&w, path, [&] {
+    // Mid-drag: the model is unchanged, the drawn gripper follows the handle.
+    EXPECT_EQ(handle->dragging(), GraspHandle::Part::kClosing);
+    EXPECT_EQ(w.model().grasps[0].closing_in_object, g0.closing_in_object);
+    ASSERT_EQ(w.scene()->drawn_grasps().size(), 1u);
+    EXPECT_NEAR(AngleDeg(w.scene()->drawn_grasps()[0].closing_in_object, c_target), 0, 1.5);
+  });
+  ASSERT_EQ(w.undo_stack()->count(), steps_before + 1);
+  const Grasp g1 = w.model().grasps[0];
+  std::printf("closing drag: turned %.2f deg (asked %.0f), error %.2f deg\n",
+              AngleDeg(g1.closing_in_object, g0.closing_in_object), turn_deg,
+              AngleDeg(g1.closing_in_object, c_target));
+  EXPECT_NEAR(AngleDeg(g1.closing_in_object, c_target), 0, 1.0);
+  EXPECT_LT(AngleDeg(g1.approach_in_object, g0.approach_in_object), 1e-9);
+  EXPECT_EQ(g1.position_in_object, g0.position_in_object);
+  EXPECT_EQ(g1.opening_width_m, g0.opening_width_m);
+  ExpectOrthonormal(g1);
+  EXPECT_EQ(w.scene()->drawn_grasps()[0].closing_in_object, g1.closing_in_object);
+  // The handle snapped back onto the new axis.
+  EXPECT_LT(
+      (handle->HandlePosition(GraspHandle::Part::kClosing) - GraspHandle::ClosingHandlePoint(g1))
+          .norm(),
+      1e-9);
+
+  // 2. Approach axis, in the default view: 30 deg about the viewing direction.
+  w.scene()->ResetView();
+  w.RenderView();
+  Eigen::Vector3d view_dir;
+  camera->GetDirectionOfProjection(view_dir.data());
+  const double tilt_deg = 30;
+  const Eigen::Vector3d s0 = GraspHandle::ApproachHandlePoint(g1);
+  const double la = (s0 - p).norm();
+  path.clear();
+  for (int k = 0; k <= 10; ++k) {
+    const Eigen::Vector3d a =
+        Eigen::AngleAxisd(k / 10.0 * tilt_deg * M_PI / 180, view_dir) * g1.approach_in_object;
+    path.push_back(WidgetPixelOf(&w, p - la * a));
+  }
+  const Eigen::Vector3d a_target =
+      Eigen::AngleAxisd(tilt_deg * M_PI / 180, view_dir) * g1.approach_in_object;
+  DragOnView(&w, path, [&] {
+    EXPECT_EQ(handle->dragging(), GraspHandle::Part::kApproach);
+    EXPECT_EQ(w.model().grasps[0].approach_in_object, g1.approach_in_object);
+    EXPECT_NEAR(AngleDeg(w.scene()->drawn_grasps()[0].approach_in_object, a_target), 0, 1.5);
+  });
+  ASSERT_EQ(w.undo_stack()->count(), steps_before + 2);
+  const Grasp g2 = w.model().grasps[0];
+  // A turn about the viewing direction tilts an axis that is not orthogonal to it by less.
+  const double expected_deg = AngleDeg(a_target, g1.approach_in_object);
+  EXPECT_GT(expected_deg, 20);
+  std::printf("approach drag: tilted %.2f deg (expected %.2f), error %.2f deg\n",
+              AngleDeg(g2.approach_in_object, g1.approach_in_object), expected_deg,
+              AngleDeg(g2.approach_in_object, a_target));
+  EXPECT_NEAR(AngleDeg(g2.approach_in_object, g1.approach_in_object), expected_deg, 1.0);
+  EXPECT_NEAR(AngleDeg(g2.approach_in_object, a_target), 0, 1.0);
+  ExpectOrthonormal(g2);
+  // The closing axis turned with the approach axis by the same smallest rotation.
+  const Eigen::Vector3d c_turned =
+      Eigen::Quaterniond::FromTwoVectors(g1.approach_in_object, g2.approach_in_object) *
+      g1.closing_in_object;
+  EXPECT_LT(AngleDeg(g2.closing_in_object, c_turned), 1e-6);
+  w.RenderView();
+  Screenshot(&w, "studio_handle.png");
+
+  // A press away from the handles orbits the camera and edits nothing.
+  const QPoint corner(30, 30);
+  DragOnView(&w, {corner, corner + QPoint(40, 10), corner + QPoint(80, 20)});
+  EXPECT_EQ(w.undo_stack()->count(), steps_before + 2);
+
+  // Undo restores each step's axes exactly.
+  w.undo_stack()->undo();
+  EXPECT_EQ(w.model().grasps[0].approach_in_object, g1.approach_in_object);
+  EXPECT_EQ(w.model().grasps[0].closing_in_object, g1.closing_in_object);
+  w.undo_stack()->undo();
+  EXPECT_EQ(w.model().grasps[0].approach_in_object, g0.approach_in_object);
+  EXPECT_EQ(w.model().grasps[0].closing_in_object, g0.closing_in_object);
+  EXPECT_LT(
+      (handle->HandlePosition(GraspHandle::Part::kApproach) - GraspHandle::ApproachHandlePoint(g0))
+          .norm(),
+      1e-9);
+  w.undo_stack()->redo();
+  w.undo_stack()->redo();
+  EXPECT_EQ(w.model().grasps[0].approach_in_object, g2.approach_in_object);
 }
 
 }  // namespace

@@ -60,6 +60,7 @@
 #include "modeling/features/features.h"
 #include "modeling/runtime/annotate.h"
 #include "modeling/runtime/stereo_features.h"
+#include "viewer/grasp_handle.h"
 #include "viewer/scene.h"
 
 namespace aerograsp {
@@ -124,6 +125,7 @@ struct StudioWindow::Worker {
   QThread* thread = nullptr;
   std::unique_ptr<BuildResult> result;
   std::vector<VerifyFrame> frames;
+  DetectorOptions detector_options;
   std::string error;
   bool cancelled = false;
 };
@@ -204,6 +206,10 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
   undo_ = new QUndoStack(this);
   build_registry_ = std::make_unique<OptionRegistry>();
   build_options_.Register(build_registry_.get());
+  verify_registry_ = std::make_unique<OptionRegistry>();
+  verify_detector_.Register(verify_registry_.get());
+  verify_stereo_.Register(verify_registry_.get());
+  verify_arm_.Register(verify_registry_.get());
 
   view_ = new QVTKOpenGLNativeWidget(this);
   auto window = vtkSmartPointer<vtkGenericOpenGLRenderWindow>::New();
@@ -214,6 +220,29 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
   view_->interactor()->SetInteractorStyle(style);
   view_->installEventFilter(this);
   view_->setMinimumSize(400, 300);
+  grasp_handle_ = std::make_unique<GraspHandle>(scene_->renderer(), view_->interactor());
+  grasp_handle_->on_drag = [this](const Grasp& live) {
+    if (selected_grasp_ < 0 || selected_grasp_ >= static_cast<int>(model_.grasps.size())) return;
+    std::vector<Grasp> grasps = model_.grasps;
+    grasps[selected_grasp_] = live;
+    scene_->SetGrasps(grasps, selected_grasp_, suggest_options_.gripper);
+    statusBar()->showMessage(QString("%1: approach %2, closing %3")
+                                 .arg(QString::fromStdString(live.name))
+                                 .arg(Vec3Text(live.approach_in_object, 1, 3))
+                                 .arg(Vec3Text(live.closing_in_object, 1, 3)));
+  };
+  grasp_handle_->on_release = [this](const Grasp& before, const Grasp& after) {
+    if (selected_grasp_ < 0 || selected_grasp_ >= static_cast<int>(model_.grasps.size())) return;
+    if (after.approach_in_object == before.approach_in_object &&
+        after.closing_in_object == before.closing_in_object) {
+      return;
+    }
+    QString error;
+    if (!ReplaceGraspEdit(selected_grasp_, after, &error)) {
+      Log("orient: " + error);
+      SetGraspsInternal(model_.grasps);
+    }
+  };
 
   tabs_ = new QTabWidget(this);
   tabs_->addTab(BuildCaptureTab(), "Capture");
@@ -347,6 +376,16 @@ void StudioWindow::BuildMenus() {
   crop_action_->setToolTip("Show a box to drag; Apply crop keeps the points inside");
   connect(crop_action_, &QAction::toggled, this, [this](bool on) { ToggleCropBox(on); });
   bar->addAction("Apply crop", this, [this] { ApplyCropBox(); });
+  orient_action_ = bar->addAction("Orient handle");
+  orient_action_->setCheckable(true);
+  orient_action_->setChecked(true);
+  orient_action_->setToolTip(
+      "Handles on the selected grasp: drag the blue sphere to aim the approach axis, the red one "
+      "to turn the closing axis");
+  connect(orient_action_, &QAction::toggled, this, [this](bool) {
+    UpdateGraspHandle();
+    RenderView();
+  });
 }
 
 QWidget* StudioWindow::BuildCaptureTab() {
@@ -439,8 +478,10 @@ QWidget* StudioWindow::BuildGraspTab() {
   connect(grasp_table_, &QTableWidget::cellChanged, this,
           [this](int r, int c) { OnGraspCellChanged(r, c); });
   connect(grasp_table_, &QTableWidget::currentCellChanged, this, [this](int row, int, int, int) {
+    if (filling_table_ || row == selected_grasp_) return;
     selected_grasp_ = row;
     scene_->SetGrasps(model_.grasps, selected_grasp_, suggest_options_.gripper);
+    UpdateGraspHandle();
     RenderView();
   });
   layout->addWidget(grasp_table_, 2);
@@ -534,6 +575,12 @@ QWidget* StudioWindow::BuildVerifyTab() {
     if (!dir.isEmpty() && !StartVerify(dir, &error)) Fail("Cannot verify", error);
   });
   layout->addWidget(open);
+  auto* scroll = new QScrollArea(page);
+  verify_form_ = new OptionsForm(verify_registry_.get(), scroll);
+  scroll->setWidget(verify_form_);
+  scroll->setWidgetResizable(true);
+  scroll->setToolTip("The options of `aerograsp detect`, used by the next run");
+  layout->addWidget(scroll, 2);
   verify_stats_ = new QLabel("No test capture", page);
   layout->addWidget(verify_stats_);
   auto* row = new QHBoxLayout;
@@ -713,6 +760,7 @@ void StudioWindow::SetModelInternal(const Model& model, bool reset_view) {
   scene_->SetGrasps(model_.grasps, selected_grasp_, suggest_options_.gripper);
   if (reset_view) scene_->ResetView();
   RefreshGraspTable();
+  UpdateGraspHandle();
   RenderView();
 }
 
@@ -724,6 +772,7 @@ void StudioWindow::SetGraspsInternal(const std::vector<Grasp>& grasps) {
   }
   scene_->SetGrasps(model_.grasps, selected_grasp_, suggest_options_.gripper);
   RefreshGraspTable();
+  UpdateGraspHandle();
   RenderView();
   WriteAutosave();
   UpdateTitle();
@@ -1000,15 +1049,43 @@ void StudioWindow::ToggleCropBox(bool on) {
 }
 
 void StudioWindow::ApplyCropBox() {
+  QString error;
+  if (!ApplyCrop(&error)) Fail("Crop", error);
+}
+
+void StudioWindow::ShowCropBox(bool on) { crop_action_->setChecked(on); }
+
+bool StudioWindow::ApplyCrop(QString* error) {
   if (!box_widget_ || !box_widget_->GetEnabled()) {
-    Log("crop: switch the crop box on and drag its faces first");
-    return;
+    *error = "switch the crop box on and drag its faces first";
+    return false;
   }
   auto* rep = static_cast<vtkBoxRepresentation*>(box_widget_->GetRepresentation());
   const double* b = rep->GetBounds();
-  QString error;
-  if (!CropEdit({b[0], b[2], b[4]}, {b[1], b[3], b[5]}, &error)) Fail("Crop", error);
+  if (!CropEdit({b[0], b[2], b[4]}, {b[1], b[3], b[5]}, error)) return false;
   crop_action_->setChecked(false);
+  return true;
+}
+
+void StudioWindow::SelectGrasp(int index) {
+  if (index >= static_cast<int>(model_.grasps.size())) index = -1;
+  selected_grasp_ = index;
+  scene_->SetGrasps(model_.grasps, selected_grasp_, suggest_options_.gripper);
+  RefreshGraspTable();
+  UpdateGraspHandle();
+  RenderView();
+}
+
+void StudioWindow::UpdateGraspHandle() {
+  if (!grasp_handle_) return;
+  const bool show = has_model_ && orient_action_ && orient_action_->isChecked() &&
+                    selected_grasp_ >= 0 &&
+                    selected_grasp_ < static_cast<int>(model_.grasps.size());
+  if (show) {
+    grasp_handle_->Show(model_.grasps[selected_grasp_]);
+  } else {
+    grasp_handle_->Hide();
+  }
 }
 
 void StudioWindow::RefreshGraspTable() {
@@ -1163,6 +1240,12 @@ bool StudioWindow::StartVerify(const QString& path, QString* error) {
     *error = "a verification is running";
     return false;
   }
+  std::string message;
+  if (!verify_form_->Apply(&message) || !verify_detector_.Check(&message) ||
+      !verify_stereo_.Check(&message) || !verify_arm_.Check(&message)) {
+    *error = QString::fromStdString(message);
+    return false;
+  }
   try {
     verify_capture_ = Capture::Open(path.toStdString());
     verify_rectified_ =
@@ -1175,18 +1258,24 @@ bool StudioWindow::StartVerify(const QString& path, QString* error) {
   Worker* worker = verify_worker_.get();
   const Capture* capture = verify_capture_.get();
   const Model model = model_;
-  worker->thread = QThread::create([worker, capture, model] {
-    try {
-      Detector detector({model}, capture->calibration());
-      for (size_t i = 0; i < capture->size(); ++i) {
-        const StereoFrame frame = capture->Read(i);
-        FrameDetections d = detector.Process(frame);
-        worker->frames.push_back({frame.name, d.detections.at(0), d.total_ms});
-      }
-    } catch (const std::exception& e) {
-      worker->error = e.what();
-    }
-  });
+  const DetectorOptions detector_options = verify_detector_;
+  const StereoMatchOptions stereo_options = verify_stereo_;
+  const ArmOptions arm_options = verify_arm_;
+  worker->thread =
+      QThread::create([worker, capture, model, detector_options, stereo_options, arm_options] {
+        try {
+          Detector detector({model}, capture->calibration(), detector_options, stereo_options,
+                            arm_options);
+          worker->detector_options = detector.options();
+          for (size_t i = 0; i < capture->size(); ++i) {
+            const StereoFrame frame = capture->Read(i);
+            FrameDetections d = detector.Process(frame);
+            worker->frames.push_back({frame.name, d.detections.at(0), d.total_ms});
+          }
+        } catch (const std::exception& e) {
+          worker->error = e.what();
+        }
+      });
   connect(worker->thread, &QThread::finished, this, [this] { OnVerifyDone(); });
   verify_stats_->setText("running the detector on " + path + " ...");
   worker->thread->start();
@@ -1198,6 +1287,7 @@ void StudioWindow::OnVerifyDone() {
   worker->thread->wait();
   worker->thread->deleteLater();
   verify_results_ = std::move(worker->frames);
+  verify_used_options_ = worker->detector_options;
   verify_list_->clear();
   std::vector<bool> found;
   std::vector<Eigen::Vector3d> xyz;
@@ -1332,12 +1422,15 @@ void StudioWindow::OfferAutosave() {
   QFile source(autosave_path() + ".source");
   QString original;
   if (source.open(QIODevice::ReadOnly)) original = QString::fromUtf8(source.readAll());
-  const auto answer =
-      QMessageBox::question(this, "Restore unsaved work?",
-                            "aerograsp-studio ended without saving the model" +
-                                (original.isEmpty() ? QString() : " " + original) +
-                                ". Restore the autosaved model with its grasp edits?");
-  if (answer != QMessageBox::Yes) {
+  const bool restore =
+      settings_.restore_autosave
+          ? settings_.restore_autosave(original)
+          : QMessageBox::question(this, "Restore unsaved work?",
+                                  "aerograsp-studio ended without saving the model" +
+                                      (original.isEmpty() ? QString() : " " + original) +
+                                      ". Restore the autosaved model with its grasp edits?") ==
+                QMessageBox::Yes;
+  if (!restore) {
     ClearAutosave();
     return;
   }
@@ -1352,7 +1445,7 @@ void StudioWindow::OfferAutosave() {
 }
 
 void StudioWindow::AddRecent(const QString& path) {
-  QSettings settings("aerograsp", "aerograsp-studio");
+  QSettings settings(settings_.settings_organization, settings_.settings_application);
   QStringList recent = settings.value("recent").toStringList();
   recent.removeAll(path);
   recent.prepend(path);
@@ -1364,13 +1457,17 @@ void StudioWindow::AddRecent(const QString& path) {
 void StudioWindow::RefreshRecentMenu() {
   if (!recent_menu_) return;
   recent_menu_->clear();
-  QSettings settings("aerograsp", "aerograsp-studio");
-  for (const QString& path : settings.value("recent").toStringList()) {
+  for (const QString& path : recent_files()) {
     recent_menu_->addAction(path, this, [this, path] {
       QString error;
       if (!OpenPath(path, &error)) Fail("Cannot open " + path, error);
     });
   }
+}
+
+QStringList StudioWindow::recent_files() const {
+  QSettings settings(settings_.settings_organization, settings_.settings_application);
+  return settings.value("recent").toStringList();
 }
 
 void StudioWindow::UpdateTitle() {

@@ -12,21 +12,29 @@
 //            in a worker thread; Cancel calls Progress::RequestCancel.
 //   Grasps   the model's grasps as an editable table (name, position, approach, closing, opening;
 //            edits are checked with MakeGrasp), delete, and the suggestions (modeling/grasp) with
-//            their scores, each accepted with one click.
+//            their scores, each accepted with one click. The selected grasp carries an
+//            orientation handle in the 3D view (viewer/grasp_handle.h): drag the blue sphere to
+//            aim the approach axis, the red one to turn the closing axis; the gripper follows
+//            live and the release is one undo step.
 //   Verify   a test capture run through the online detector (modeling/runtime/detector.h) in a
-//            worker thread: each frame with its Figure-6 overlay, x/y/z of the pose over the
+//            worker thread, with the form of every `aerograsp detect` option generated from
+//            DetectorOptions/StereoMatchOptions/ArmOptions::Register (the command's own
+//            registration): each frame with its Figure-6 overlay, x/y/z of the pose over the
 //            frames, inliers and timing per frame, and the detection rate.
-// Every grasp edit (place, table edit, rename, delete, accept, crop) is one QUndoCommand; after
-// each edit the model is autosaved (autosave_path()) and offered back at the next start when the
-// studio ended without saving.
+// Every grasp edit (place, table edit, drag, rename, delete, accept, crop) is one QUndoCommand;
+// after each edit the model is autosaved (autosave_path()) and offered back at the next start
+// when the studio ended without saving. Recent files live in QSettings under
+// StudioSettings::settings_organization / settings_application.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <QMainWindow>
 #include <QString>
+#include <QStringList>
 
 #include "io/capture.h"
 #include "io/model.h"
@@ -46,11 +54,13 @@ class QVTKOpenGLNativeWidget;
 class QComboBox;
 class QDoubleSpinBox;
 class QAction;
+class QMenu;
 class vtkBoxWidget2;
 class vtkGenericOpenGLRenderWindow;
 
 namespace aerograsp {
 
+class GraspHandle;
 class ModelScene;
 class OptionsForm;
 class QtProgress;
@@ -60,6 +70,11 @@ struct StudioSettings {
   bool ask_restore_autosave = true;  // Offer an autosave back at start (off in tests).
   bool show_dialogs = true;          // Error message boxes (off in tests: errors go to the log).
   QString autosave_path;             // Empty = the platform's app data folder.
+  // QSettings scope of the recent files (tests use their own, never the user's).
+  QString settings_organization = "aerograsp";
+  QString settings_application = "aerograsp-studio";
+  // When set, answers "restore the autosave of `source`?" instead of a dialog (tests).
+  std::function<bool(const QString& source)> restore_autosave;
 };
 
 class StudioWindow : public QMainWindow {
@@ -97,6 +112,15 @@ class StudioWindow : public QMainWindow {
   bool AddGraspEdit(const Grasp& grasp, QString* error);
   bool ReplaceGraspEdit(int index, const Grasp& grasp, QString* error);
   bool RemoveGraspEdit(int index);
+  // Selects a grasp (table row, highlighted gripper, orientation handle); -1 = none.
+  void SelectGrasp(int index);
+  int selected_grasp() const { return selected_grasp_; }
+  GraspHandle* grasp_handle() const { return grasp_handle_.get(); }
+
+  // The crop box widget (shown with the toolbar's Crop box) and Apply crop.
+  void ShowCropBox(bool on);
+  vtkBoxWidget2* crop_widget() const { return box_widget_; }
+  bool ApplyCrop(QString* error);
   // Crops the model to the box (object frame), one undo step.
   bool CropEdit(const Eigen::Vector3d& min_in_object, const Eigen::Vector3d& max_in_object,
                 QString* error);
@@ -111,6 +135,9 @@ class StudioWindow : public QMainWindow {
   bool WaitForVerify(int timeout_ms);
   int verify_frames() const { return static_cast<int>(verify_results_.size()); }
   int verify_found() const;
+  OptionsForm* verify_form() const { return verify_form_; }
+  // The options the last verification's Detector ran with (Detector::options()).
+  const DetectorOptions& verify_detector_options() const { return verify_used_options_; }
 
   bool SaveModel(const QString& path, QString* error);
   bool ExportModel(const QString& kind, const QString& path, QString* error);  // ply|colmap|json
@@ -127,6 +154,8 @@ class StudioWindow : public QMainWindow {
   QTabWidget* tabs() const { return tabs_; }
   const std::vector<std::string>& frame_names() const { return frame_names_; }
   QString autosave_path() const;
+  QMenu* recent_menu() const { return recent_menu_; }
+  QStringList recent_files() const;
   // Renders the 3D view now.
   void RenderView();
 
@@ -168,6 +197,7 @@ class StudioWindow : public QMainWindow {
   void UpdateTitle();
   void ToggleCropBox(bool on);
   void ApplyCropBox();
+  void UpdateGraspHandle();
 
   StudioSettings settings_;
   std::unique_ptr<ModelScene> scene_;
@@ -204,6 +234,8 @@ class StudioWindow : public QMainWindow {
   QMenu* recent_menu_ = nullptr;
   QAction* place_action_ = nullptr;
   QAction* crop_action_ = nullptr;
+  QAction* orient_action_ = nullptr;
+  std::unique_ptr<GraspHandle> grasp_handle_;
 
   std::unique_ptr<Capture> capture_;
   std::vector<std::string> frame_names_;
@@ -232,6 +264,12 @@ class StudioWindow : public QMainWindow {
   std::unique_ptr<Capture> verify_capture_;
   std::unique_ptr<RectifiedStereo> verify_rectified_;
   QString verify_message_;
+  OptionsForm* verify_form_ = nullptr;
+  DetectorOptions verify_detector_;
+  StereoMatchOptions verify_stereo_;
+  ArmOptions verify_arm_;
+  std::unique_ptr<OptionRegistry> verify_registry_;
+  DetectorOptions verify_used_options_;
 
   QPoint press_pos_;
   bool press_active_ = false;

@@ -439,6 +439,36 @@ Grasp MakeGrasp(const std::string& name, const Eigen::Vector3d& position,
   return g;
 }
 
+Grasp AimGraspApproach(const Grasp& grasp, const Eigen::Vector3d& standoff) {
+  const Eigen::Vector3d v = grasp.position_in_object - standoff;
+  if (!Finite(v) || v.norm() < 1e-6) {
+    throw Error("grasp '" + grasp.name + "': the approach handle is at the grasp position");
+  }
+  const Eigen::Vector3d a = v.normalized();
+  const Eigen::Quaterniond turn =
+      Eigen::Quaterniond::FromTwoVectors(grasp.approach_in_object.normalized(), a);
+  Eigen::Vector3d c = turn * grasp.closing_in_object;
+  c = (c - c.dot(a) * a).normalized();
+  Grasp g = grasp;
+  g.approach_in_object = a;
+  g.closing_in_object = c;
+  g.Validate();
+  return g;
+}
+
+Grasp AimGraspClosing(const Grasp& grasp, const Eigen::Vector3d& point) {
+  const Eigen::Vector3d& a = grasp.approach_in_object;
+  Eigen::Vector3d c = point - grasp.position_in_object;
+  c -= c.dot(a) * a;
+  if (!Finite(c) || c.norm() < 1e-6) {
+    throw Error("grasp '" + grasp.name + "': the closing handle is on the approach axis");
+  }
+  Grasp g = grasp;
+  g.closing_in_object = c.normalized();
+  g.Validate();
+  return g;
+}
+
 int FindGrasp(const Model& model, const std::string& name) {
   for (size_t i = 0; i < model.grasps.size(); ++i) {
     if (model.grasps[i].name == name) return static_cast<int>(i);

@@ -172,6 +172,15 @@ Grasp MakeGrasp(const std::string& name, const Eigen::Vector3d& position_in_obje
                 const Eigen::Vector3d& approach_in_object, const Eigen::Vector3d& closing_in_object,
                 double opening_width_m, double approach_distance_m = 0.1);
 
+// Orientation edits (the studio's drag handle). Both keep the axes orthonormal and every other
+// field as it is; both throw Error naming the grasp when the point gives no direction.
+// The approach axis made to point from `standoff_in_object` to the grasp position; the closing
+// axis turned by the same (smallest) rotation.
+Grasp AimGraspApproach(const Grasp& grasp, const Eigen::Vector3d& standoff_in_object);
+// The closing axis turned about the approach axis towards `point_in_object` (its component
+// orthogonal to the approach axis, seen from the grasp position).
+Grasp AimGraspClosing(const Grasp& grasp, const Eigen::Vector3d& point_in_object);
+
 // Grasp list edits. Names are unique within a model.
 // Index of the grasp called `name`, or -1.
 int FindGrasp(const Model& model, const std::string& name);

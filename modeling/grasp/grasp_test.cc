@@ -234,5 +234,25 @@ TEST(GraspEdit, MakeAddRemoveAndUniqueNames) {
   EXPECT_THROW(MakeGrasp("w", {0, 0, 0}, {0, 0, -1}, {1, 0, 0}, 0.0), Error);
 }
 
+TEST(GraspEdit, AimingTheAxesKeepsThemOrthonormal) {
+  const Grasp g = MakeGrasp("g", {0.01, 0.02, 0.05}, {0, 0, -1}, {1, 0, 0}, 0.06);
+  // The stand-off 30 deg off vertical in the x-z plane: the approach tilts by 30 deg and the
+  // closing axis turns with it about y.
+  const double t = 30 * M_PI / 180;
+  const Eigen::Vector3d standoff =
+      g.position_in_object + 0.1 * Eigen::Vector3d(std::sin(t), 0, std::cos(t));
+  const Grasp a = AimGraspApproach(g, standoff);
+  EXPECT_LT((a.approach_in_object - Eigen::Vector3d(-std::sin(t), 0, -std::cos(t))).norm(), 1e-12);
+  EXPECT_LT((a.closing_in_object - Eigen::Vector3d(std::cos(t), 0, -std::sin(t))).norm(), 1e-12);
+  EXPECT_EQ(a.position_in_object, g.position_in_object);
+  EXPECT_EQ(a.opening_width_m, g.opening_width_m);
+  // The closing handle anywhere above the grasp's y axis: closing = +y.
+  const Grasp c = AimGraspClosing(g, g.position_in_object + Eigen::Vector3d(0, 0.05, 0.03));
+  EXPECT_LT((c.closing_in_object - Eigen::Vector3d(0, 1, 0)).norm(), 1e-12);
+  EXPECT_EQ(c.approach_in_object, g.approach_in_object);
+  EXPECT_THROW(AimGraspApproach(g, g.position_in_object), Error);
+  EXPECT_THROW(AimGraspClosing(g, g.position_in_object + Eigen::Vector3d(0, 0, 0.04)), Error);
+}
+
 }  // namespace
 }  // namespace aerograsp
