@@ -13,8 +13,14 @@
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <Eigen/Geometry>
+#include <QAction>
 #include <QApplication>
+#include <QDragEnterEvent>
+#include <QDropEvent>
 #include <QLineEdit>
+#include <QMenu>
+#include <QMimeData>
+#include <QSettings>
 #include <QSurfaceFormat>
 #include <QTabWidget>
 #include <QTest>
@@ -38,6 +44,12 @@ QApplication* App() {
   static char* argv[] = {name, nullptr};
   static QApplication* app = [] {
     QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+    // Settings of the tests (recent files) go to a scratch folder, never the user's.
+    const std::string settings =
+        (fs::temp_directory_path() / "aerograsp_studio_test_qsettings").string();
+    fs::remove_all(settings);
+    QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope,
+                       QString::fromStdString(settings));
     return new QApplication(argc, argv);
   }();
   return app;
@@ -62,6 +74,8 @@ StudioSettings TestSettings(const std::string& name) {
   s.ask_restore_autosave = false;
   s.show_dialogs = false;
   s.autosave_path = QString::fromStdString((TempDir("settings_" + name) / "autosave.agm").string());
+  s.settings_organization = "aerograsp-test";
+  s.settings_application = QString::fromStdString("studio_test_" + name);
   return s;
 }
 
@@ -186,6 +200,33 @@ TEST(Studio, OptionsFormIsTheBuildRegistry) {
   EXPECT_EQ(static_cast<QLineEdit*>(form.FieldWidget("build.max_point_error_px"))->text(), "1.25");
 }
 
+TEST(Studio, VerifyFormIsTheDetectRegistry) {
+  App();
+  StudioWindow w(TestSettings("verify_form"));
+  // The registration of `aerograsp detect` (app/cmd_detect.cc), in its order.
+  CaptureOptions capture;
+  DetectorOptions detector;
+  StereoMatchOptions stereo;
+  ArmOptions arm;
+  OptionRegistry registry;
+  capture.Register(&registry);
+  detector.Register(&registry);
+  stereo.Register(&registry);
+  arm.Register(&registry);
+  OptionsForm* form = w.verify_form();
+  ASSERT_EQ(form->num_rows(), static_cast<int>(registry.entries().size()));
+  for (const OptionRegistry::Entry& e : registry.entries()) {
+    QWidget* field = form->FieldWidget(e.name);
+    ASSERT_NE(field, nullptr) << e.name;
+    EXPECT_NE(field->toolTip().indexOf(QString::fromStdString(e.help)), -1) << e.name;
+    EXPECT_NE(field->toolTip().indexOf("default"), -1) << e.name;
+  }
+  EXPECT_NE(form->FieldWidget("detect.min_inliers"), nullptr);
+  EXPECT_NE(form->FieldWidget("stereo.max_depth_m"), nullptr);
+  EXPECT_NE(form->FieldWidget("arm.mount_tx_m"), nullptr);
+  EXPECT_EQ(form->FieldWidget("build.frame_step"), nullptr);  // A build option is not here.
+}
+
 TEST(Studio, BuildPlaceGraspUndoRedoSaveReloadAndVerify) {
   App();
   if (!fs::exists("samples/box_orbit/calibration.yaml"))
@@ -258,15 +299,30 @@ TEST(Studio, BuildPlaceGraspUndoRedoSaveReloadAndVerify) {
       << error.toStdString();
   EXPECT_TRUE(fs::file_size(file.parent_path() / "m.ply") > 100u);
 
-  // Verify on the rendered approach.
+  // Verify on the rendered approach, with two values changed in the Verify form.
   if (fs::exists("samples/box_approach/calibration.yaml")) {
     w.tabs()->setCurrentIndex(3);
+    w.verify_form()->SetFieldText("detect.match_ratio", "0.85");
+    w.verify_form()->SetFieldText("detect.min_inliers", "9");
     ASSERT_TRUE(w.StartVerify("samples/box_approach", &error)) << error.toStdString();
     ASSERT_TRUE(w.WaitForVerify(180000));
     EXPECT_EQ(w.verify_frames(), 30);
     std::printf("verify: %d of %d frames detected\n", w.verify_found(), w.verify_frames());
     EXPECT_GE(w.verify_found(), 10);
+    EXPECT_DOUBLE_EQ(w.verify_detector_options().match_ratio, 0.85);
+    EXPECT_EQ(w.verify_detector_options().min_inliers, 9);
     Screenshot(&w, "studio_verify.png");
+    // A bad value names the option and runs nothing; an impossible inlier count finds nothing.
+    w.verify_form()->SetFieldText("detect.match_ratio", "often");
+    EXPECT_FALSE(w.StartVerify("samples/box_approach", &error));
+    EXPECT_NE(error.indexOf("detect.match_ratio"), -1) << error.toStdString();
+    w.verify_form()->SetFieldText("detect.match_ratio", "0.85");
+    w.verify_form()->SetFieldText("detect.min_inliers", "100000");
+    ASSERT_TRUE(w.StartVerify("samples/box_approach", &error)) << error.toStdString();
+    ASSERT_TRUE(w.WaitForVerify(180000));
+    EXPECT_EQ(w.verify_frames(), 30);
+    EXPECT_EQ(w.verify_found(), 0);
+    EXPECT_EQ(w.verify_detector_options().min_inliers, 100000);
   }
 }
 
@@ -468,6 +524,169 @@ TEST(Studio, DragTheGraspOrientationHandle) {
   w.undo_stack()->redo();
   w.undo_stack()->redo();
   EXPECT_EQ(w.model().grasps[0].approach_in_object, g2.approach_in_object);
+}
+
+// Drags the top-face handle of the crop box down through the interactor, applies the crop and
+// checks the model against the points inside the dragged box; undo brings every point back.
+TEST(Studio, CropBoxDragReSegmentsTheModel) {
+  App();
+  const Model truth = TrueBoxModel();
+  const fs::path file = TempDir("crop") / "true_box.agm";
+  WriteModel(truth, file.string());
+  StudioWindow w(TestSettings("crop"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  w.ShowCropBox(true);
+  ASSERT_NE(w.crop_widget(), nullptr);
+  ASSERT_TRUE(w.crop_widget()->GetEnabled());
+  w.RenderView();
+  auto* rep = static_cast<vtkBoxRepresentation*>(w.crop_widget()->GetRepresentation());
+  double b0[6];
+  std::copy(rep->GetBounds(), rep->GetBounds() + 6, b0);
+  const Eigen::Vector3d top((b0[0] + b0[1]) / 2, (b0[2] + b0[3]) / 2, b0[5]);
+  std::vector<QPoint> path;
+  for (int k = 0; k <= 6; ++k)
+    path.push_back(WidgetPixelOf(&w, top - Eigen::Vector3d(0, 0, 0.005 * k)));
+  DragOnView(&w, path);
+  double b1[6];
+  std::copy(rep->GetBounds(), rep->GetBounds() + 6, b1);
+  std::printf("crop drag: top face %.1f -> %.1f mm\n", 1000 * b0[5], 1000 * b1[5]);
+  EXPECT_LT(b1[5], b0[5] - 0.015);  // The face followed the 30 mm drag (seen at an angle).
+  EXPECT_GT(b1[5], b0[5] - 0.045);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(b1[i], b0[i], 1e-9) << "bound " << i;
+  size_t inside = 0;
+  for (const Eigen::Vector3f& p : truth.points_in_object) {
+    inside += p.x() >= b1[0] && p.x() <= b1[1] && p.y() >= b1[2] && p.y() <= b1[3] &&
+              p.z() >= b1[4] && p.z() <= b1[5];
+  }
+  ASSERT_LT(inside, truth.num_points());
+  const int steps = w.undo_stack()->count();
+  ASSERT_TRUE(w.ApplyCrop(&error)) << error.toStdString();
+  EXPECT_EQ(w.undo_stack()->count(), steps + 1);
+  EXPECT_EQ(w.model().num_points(), inside);
+  EXPECT_EQ(w.scene()->num_points(), static_cast<int>(inside));
+  EXPECT_LE(w.model().bbox_max_in_object.z(), b1[5]);
+  EXPECT_FALSE(w.crop_widget()->GetEnabled());
+  w.undo_stack()->undo();
+  EXPECT_EQ(w.model().num_points(), truth.num_points());
+  EXPECT_NEAR(w.model().bbox_max_in_object.z(), truth.bbox_max_in_object.z(), 1e-12);
+}
+
+// A window edits grasps and is destroyed without saving (a crash: no close, no save); the next
+// window offers the autosave back, answered through the settings hook.
+TEST(Studio, AutosaveIsOfferedBackAfterACrash) {
+  App();
+  const fs::path file = TempDir("autosave") / "true_box.agm";
+  WriteModel(TrueBoxModel(), file.string());
+  const QString model_path = QString::fromStdString(file.string());
+  StudioSettings settings = TestSettings("autosave");
+  QString error;
+  {
+    auto w = std::make_unique<StudioWindow>(settings);
+    ASSERT_TRUE(w->OpenModel(model_path, &error)) << error.toStdString();
+    ASSERT_TRUE(
+        w->AddGraspEdit(MakeGrasp("rim", {0.0, 0.05, 0.06}, {0, 0, -1}, {0, 1, 0}, 0.03), &error));
+    ASSERT_TRUE(w->AddGraspEdit(MakeGrasp("side", {0.08, 0.0, 0.035}, {-1, 0, 0}, {0, 1, 0}, 0.11),
+                                &error));
+  }
+  ASSERT_TRUE(fs::exists(settings.autosave_path.toStdString()));
+  EXPECT_TRUE(ReadModel(file.string()).grasps.empty());  // The model file was never saved.
+
+  settings.ask_restore_autosave = true;
+  QString asked;
+  settings.restore_autosave = [&](const QString& source) {
+    asked = source;
+    return true;
+  };
+  StudioWindow w2(settings);
+  for (int i = 0; i < 5 && !w2.has_model(); ++i) QApplication::processEvents();
+  EXPECT_EQ(asked, model_path);
+  ASSERT_TRUE(w2.has_model());
+  ASSERT_EQ(w2.model().grasps.size(), 2u);
+  EXPECT_EQ(w2.model().grasps[0].name, "rim");
+  EXPECT_EQ(w2.model().grasps[1].name, "side");
+  EXPECT_EQ(w2.model().grasps[1].approach_in_object, Eigen::Vector3d(-1, 0, 0));
+  EXPECT_TRUE(w2.windowTitle().endsWith("*")) << w2.windowTitle().toStdString();
+  EXPECT_TRUE(w2.windowTitle().contains(model_path)) << w2.windowTitle().toStdString();
+  EXPECT_FALSE(w2.recent_files().contains(settings.autosave_path));
+  // Saving clears the autosave; a declined offer clears it too and opens nothing.
+  ASSERT_TRUE(w2.SaveModel(model_path, &error)) << error.toStdString();
+  EXPECT_FALSE(fs::exists(settings.autosave_path.toStdString()));
+  EXPECT_EQ(ReadModel(file.string()).grasps.size(), 2u);
+  WriteModel(TrueBoxModel(), settings.autosave_path.toStdString());
+  settings.restore_autosave = [](const QString&) { return false; };
+  StudioWindow w3(settings);
+  for (int i = 0; i < 5; ++i) QApplication::processEvents();
+  EXPECT_FALSE(w3.has_model());
+  EXPECT_FALSE(fs::exists(settings.autosave_path.toStdString()));
+}
+
+TEST(Studio, RecentFilesMostRecentFirstAndReopen) {
+  App();
+  const fs::path dir = TempDir("recent");
+  Model a = TrueBoxModel(), b = TrueBoxModel();
+  a.name = "box-a";
+  b.name = "box-b";
+  b.points_in_object.resize(100);
+  b.colors.resize(100);
+  b.observation_counts.resize(100);
+  const QString path_a = QString::fromStdString((dir / "a.agm").string());
+  const QString path_b = QString::fromStdString((dir / "b.agm").string());
+  WriteModel(a, path_a.toStdString());
+  WriteModel(b, path_b.toStdString());
+  const StudioSettings settings = TestSettings("recent");
+  QSettings(settings.settings_organization, settings.settings_application).clear();
+  StudioWindow w(settings);
+  QString error;
+  EXPECT_TRUE(w.recent_files().isEmpty());
+  ASSERT_TRUE(w.OpenModel(path_a, &error)) << error.toStdString();
+  ASSERT_TRUE(w.OpenModel(path_b, &error)) << error.toStdString();
+  EXPECT_EQ(w.recent_files(), QStringList({path_b, path_a}));
+  const QList<QAction*> actions = w.recent_menu()->actions();
+  ASSERT_EQ(actions.size(), 2);
+  EXPECT_EQ(actions[0]->text(), path_b);
+  EXPECT_EQ(actions[1]->text(), path_a);
+  EXPECT_EQ(w.model().name, "box-b");
+  actions[1]->trigger();  // Reopen a.agm from the menu.
+  EXPECT_EQ(w.model().name, "box-a");
+  EXPECT_EQ(w.model().num_points(), a.num_points());
+  EXPECT_EQ(w.recent_files(), QStringList({path_a, path_b}));
+  EXPECT_EQ(w.recent_menu()->actions().front()->text(), path_a);
+  // A new window reads the same list; the user's own settings scope is not touched.
+  StudioWindow w2(settings);
+  EXPECT_EQ(w2.recent_files(), QStringList({path_a, path_b}));
+  EXPECT_EQ(w2.recent_menu()->actions().size(), 2);
+  StudioSettings user;
+  EXPECT_FALSE(QSettings(user.settings_organization, user.settings_application)
+                   .value("recent")
+                   .toStringList()
+                   .contains(path_a));
+}
+
+TEST(Studio, DroppingACaptureFolderOpensIt) {
+  App();
+  if (!fs::exists("samples/box_orbit/calibration.yaml"))
+    GTEST_SKIP() << "samples/box_orbit missing";
+  StudioWindow w(TestSettings("drop"));
+  Show(&w);
+  QMimeData text;
+  text.setText("not a file");
+  QDragEnterEvent refuse(QPoint(300, 300), Qt::CopyAction, &text, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(&w, &refuse);
+  EXPECT_FALSE(refuse.isAccepted());
+
+  QMimeData mime;
+  const QString folder = QString::fromStdString(fs::absolute("samples/box_orbit").string());
+  mime.setUrls({QUrl::fromLocalFile(folder)});
+  QDragEnterEvent enter(QPoint(300, 300), Qt::CopyAction, &mime, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(&w, &enter);
+  EXPECT_TRUE(enter.isAccepted());
+  QDropEvent drop(QPointF(300, 300), Qt::CopyAction, &mime, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(&w, &drop);
+  EXPECT_EQ(w.frame_names().size(), 36u);
+  EXPECT_TRUE(w.windowTitle().contains("box_orbit")) << w.windowTitle().toStdString();
+  EXPECT_EQ(w.recent_files().value(0), folder);
 }
 
 }  // namespace

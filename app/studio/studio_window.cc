@@ -207,6 +207,7 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
   build_registry_ = std::make_unique<OptionRegistry>();
   build_options_.Register(build_registry_.get());
   verify_registry_ = std::make_unique<OptionRegistry>();
+  verify_capture_options_.Register(verify_registry_.get());
   verify_detector_.Register(verify_registry_.get());
   verify_stereo_.Register(verify_registry_.get());
   verify_arm_.Register(verify_registry_.get());
@@ -1241,13 +1242,14 @@ bool StudioWindow::StartVerify(const QString& path, QString* error) {
     return false;
   }
   std::string message;
-  if (!verify_form_->Apply(&message) || !verify_detector_.Check(&message) ||
-      !verify_stereo_.Check(&message) || !verify_arm_.Check(&message)) {
+  if (!verify_form_->Apply(&message) || !verify_capture_options_.Check(&message) ||
+      !verify_detector_.Check(&message) || !verify_stereo_.Check(&message) ||
+      !verify_arm_.Check(&message)) {
     *error = QString::fromStdString(message);
     return false;
   }
   try {
-    verify_capture_ = Capture::Open(path.toStdString());
+    verify_capture_ = Capture::Open(path.toStdString(), verify_capture_options_);
     verify_rectified_ =
         std::make_unique<RectifiedStereo>(RectifiedStereo::Compute(verify_capture_->calibration()));
   } catch (const Error& e) {
@@ -1436,6 +1438,7 @@ void StudioWindow::OfferAutosave() {
   }
   QString error;
   if (OpenModel(autosave_path(), &error)) {
+    RemoveRecent(autosave_path());
     model_path_ = original;
     dirty_ = true;
     UpdateTitle();
@@ -1450,6 +1453,14 @@ void StudioWindow::AddRecent(const QString& path) {
   recent.removeAll(path);
   recent.prepend(path);
   while (recent.size() > 10) recent.removeLast();
+  settings.setValue("recent", recent);
+  RefreshRecentMenu();
+}
+
+void StudioWindow::RemoveRecent(const QString& path) {
+  QSettings settings(settings_.settings_organization, settings_.settings_application);
+  QStringList recent = settings.value("recent").toStringList();
+  recent.removeAll(path);
   settings.setValue("recent", recent);
   RefreshRecentMenu();
 }

@@ -18,8 +18,7 @@
 //            live and the release is one undo step.
 //   Verify   a test capture run through the online detector (modeling/runtime/detector.h) in a
 //            worker thread, with the form of every `aerograsp detect` option generated from
-//            DetectorOptions/StereoMatchOptions/ArmOptions::Register (the command's own
-//            registration): each frame with its Figure-6 overlay, x/y/z of the pose over the
+//            Capture/Detector/StereoMatch/ArmOptions::Register (the command's own registration): each frame with its Figure-6 overlay, x/y/z of the pose over the
 //            frames, inliers and timing per frame, and the detection rate.
 // Every grasp edit (place, table edit, drag, rename, delete, accept, crop) is one QUndoCommand;
 // after each edit the model is autosaved (autosave_path()) and offered back at the next start
@@ -193,6 +192,7 @@ class StudioWindow : public QMainWindow {
   void ClearAutosave();
   void OfferAutosave();
   void AddRecent(const QString& path);
+  void RemoveRecent(const QString& path);
   void RefreshRecentMenu();
   void UpdateTitle();
   void ToggleCropBox(bool on);
@@ -265,6 +265,7 @@ class StudioWindow : public QMainWindow {
   std::unique_ptr<RectifiedStereo> verify_rectified_;
   QString verify_message_;
   OptionsForm* verify_form_ = nullptr;
+  CaptureOptions verify_capture_options_;
   DetectorOptions verify_detector_;
   StereoMatchOptions verify_stereo_;
   ArmOptions verify_arm_;
