@@ -4,5 +4,5 @@ aerograsp_add_library(NAME aerograsp_grasp
   PUBLIC_LINK aerograsp_runtime
 )
 
-aerograsp_add_test(NAME grasp_test SRCS grasp_test.cc LINK aerograsp_grasp aerograsp_synth
-  TIMEOUT 120)
+aerograsp_add_test(NAME grasp_test SRCS grasp_test.cc
+  LINK aerograsp_grasp aerograsp_synth aerograsp_modeling TIMEOUT 120)

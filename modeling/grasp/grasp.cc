@@ -178,6 +178,7 @@ bool GraspSuggestOptions::Check(std::string* error) const {
       weight_friction + weight_width + weight_centre + weight_approach <= 0) {
     return fail("grasp.weight_* must not be negative and not all zero");
   }
+  if (!(contact_depth_m > 0)) return fail("grasp.contact_depth_m must be positive");
   if (!(nms_distance_m >= 0) || !(nms_angle_deg >= 0)) {
     return fail("grasp.nms_distance_m and grasp.nms_angle_deg must not be negative");
   }
@@ -217,6 +218,14 @@ void GraspSuggestOptions::Register(OptionRegistry* r) {
       .Range(0, 100);
   r->Add("grasp.weight_approach", &weight_approach, "Score weight: approach from above")
       .Range(0, 100);
+  r->Add("grasp.pad_contacts", &pad_contacts,
+         "Also pair each contact with the far side its finger pad's sweep meets");
+  r->Add("grasp.max_surface_variation", &max_surface_variation,
+         "Pad contacts: largest PCA surface variation (smallest eigenvalue / sum) at the contact")
+      .Range(0, 1);
+  r->Add("grasp.contact_depth_m", &contact_depth_m,
+         "Pad contacts: points this close to the outermost one form the contact, m")
+      .Range(0.0001, 0.05);
   r->Add("grasp.nms_distance_m", &nms_distance_m,
          "Suppress candidates this close to a better one, m")
       .Range(0, 1);
@@ -229,7 +238,15 @@ void GraspSuggestOptions::Register(OptionRegistry* r) {
 std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>& points,
                                              double radius_m, int min_neighbors,
                                              const Eigen::Vector3d& centre) {
+  return EstimateNormals(points, radius_m, min_neighbors, centre, nullptr);
+}
+
+std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>& points,
+                                             double radius_m, int min_neighbors,
+                                             const Eigen::Vector3d& centre,
+                                             std::vector<double>* variation) {
   const PointGrid grid(points, radius_m);
+  if (variation) variation->assign(points.size(), 1.0);
   std::vector<Eigen::Vector3d> normals(points.size(), Eigen::Vector3d::Zero());
   for (size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -245,6 +262,10 @@ std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>&
     const Eigen::Matrix3d cov = outer / n - mean * mean.transpose();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
     Eigen::Vector3d normal = eig.eigenvectors().col(0);
+    if (variation) {
+      const double sum_eig = eig.eigenvalues().sum();
+      (*variation)[i] = sum_eig > 0 ? std::max(0.0, eig.eigenvalues()[0]) / sum_eig : 1.0;
+    }
     if (normal.dot(points[i] - centre) < 0) normal = -normal;
     normals[i] = normal.normalized();
   }
@@ -283,8 +304,9 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
   result.centre_in_object = centre;
 
   BeginStage(progress, "normals", 0);
-  const std::vector<Eigen::Vector3d> normals =
-      EstimateNormals(points, options.normal_radius_m, options.min_normal_neighbors, centre);
+  std::vector<double> variation;
+  const std::vector<Eigen::Vector3d> normals = EstimateNormals(
+      points, options.normal_radius_m, options.min_normal_neighbors, centre, &variation);
   std::vector<size_t> contacts;
   for (size_t i : ThinOnVoxels(points, options.voxel_m)) {
     if (normals[i].squaredNorm() > 0.5) contacts.push_back(i);
@@ -298,6 +320,39 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
                       options.weight_approach;
 
   std::vector<GraspSuggestion> candidates;
+  // Plane and reach checks, then the score; kept candidates go to `candidates`.
+  auto finish = [&](GraspSuggestion s) {
+    Grasp& g = s.grasp;
+    g.opening_width_m =
+        std::min(s.width_m + 2 * options.finger_clearance_m, options.gripper.max_opening_m);
+    g.approach_distance_m = options.approach_distance_m;
+    for (const Eigen::Vector3d& c : GripperCornersInObject(g, options.gripper)) {
+      if (c.z() < options.plane_clearance_m) {
+        ++result.rejected_plane;
+        return;
+      }
+    }
+    if (camera_from_object) {
+      s.arm = GraspReach(g, *camera_from_object, arm);
+      if (!s.arm.reachable) {
+        ++result.rejected_reach;
+        return;
+      }
+    }
+    GraspScore& sc = s.score;
+    sc.friction = 1.0 - s.cone_angle_deg / cone_deg;
+    sc.width = std::clamp((options.gripper.max_opening_m - g.opening_width_m) /
+                              (0.25 * options.gripper.max_opening_m),
+                          0.0, 1.0);
+    sc.centre = std::max(0.0, 1.0 - (g.position_in_object - centre).norm() / radius);
+    sc.approach = 0.5 * (1.0 - g.approach_in_object.z());
+    sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
+                options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
+               wsum;
+    g.quality = std::clamp(sc.total, 0.0, 1.0);
+    candidates.push_back(std::move(s));
+  };
+
   BeginStage(progress, "antipodal pairs", contacts.size());
   for (size_t ia = 0; ia < contacts.size(); ++ia) {
     if (ia % 64 == 0) {
@@ -330,43 +385,87 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
       g.position_in_object = 0.5 * (points[a] + points[b]);
       g.closing_in_object = d;
       g.approach_in_object = ApproachFor(d, g.position_in_object, centre);
-      g.opening_width_m =
-          std::min(width + 2 * options.finger_clearance_m, options.gripper.max_opening_m);
-      g.approach_distance_m = options.approach_distance_m;
-
-      bool above = true;
-      for (const Eigen::Vector3d& c : GripperCornersInObject(g, options.gripper)) {
-        if (c.z() < options.plane_clearance_m) {
-          above = false;
-          break;
-        }
-      }
-      if (!above) {
-        ++result.rejected_plane;
-        continue;
-      }
-      if (camera_from_object) {
-        s.arm = GraspReach(g, *camera_from_object, arm);
-        if (!s.arm.reachable) {
-          ++result.rejected_reach;
-          continue;
-        }
-      }
-      GraspScore& sc = s.score;
-      sc.friction = 1.0 - s.cone_angle_deg / cone_deg;
-      sc.width = std::clamp((options.gripper.max_opening_m - g.opening_width_m) /
-                                (0.25 * options.gripper.max_opening_m),
-                            0.0, 1.0);
-      sc.centre = std::max(0.0, 1.0 - (g.position_in_object - centre).norm() / radius);
-      sc.approach = 0.5 * (1.0 - g.approach_in_object.z());
-      sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
-                  options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
-                 wsum;
-      g.quality = std::clamp(sc.total, 0.0, 1.0);
-      candidates.push_back(std::move(s));
+      finish(std::move(s));
     }
   }
   Advance(progress, contacts.size());
+
+  if (options.pad_contacts) {
+    // Flat finger pads: the finger at contact a presses along d = -n_a; the other finger meets
+    // the object's far side wherever it first touches it inside the pad's sweep.
+    const double half_pad = 0.5 * options.gripper.finger_width_m;
+    const double depth = options.contact_depth_m;
+    for (size_t a : contacts) {
+      // Only flat neighbourhoods: near an edge the normal leans between the faces.
+      if (variation[a] > options.max_surface_variation) continue;
+      const Eigen::Vector3d d = -normals[a];
+      const Eigen::Vector3d z = ApproachFor(d, points[a], centre);
+      const Eigen::Vector3d y = z.cross(d);
+      // Points in the pad's sweep: across the pad within half its width, along the approach from
+      // the fingertip level (a's) back over the finger length.
+      double near = 1e9, far = -1e9, far_wide = -1e9;
+      size_t far_index = a;
+      std::vector<std::pair<double, size_t>> swept;
+      for (size_t q = 0; q < points.size(); ++q) {
+        const Eigen::Vector3d r = points[q] - points[a];
+        const double u = std::abs(r.dot(y));
+        if (u > 2 * half_pad) continue;
+        const double v = r.dot(z);
+        if (v > depth || v < -options.gripper.finger_length_m) continue;
+        const double x = r.dot(d);
+        if (x < -max_width) continue;
+        far_wide = std::max(far_wide, x);
+        if (u > half_pad) continue;
+        swept.push_back({x, q});
+        near = std::min(near, x);
+        if (x > far) {
+          far = x;
+          far_index = q;
+        }
+      }
+      // Something sticks out in front of a: the pad would meet that first. Or the object reaches
+      // farther just beside the pad: the pad's sweep missed the far side (few points there).
+      if (near < -2 * depth || far_wide > far + 2 * depth) continue;
+      // Both sides as the mean of the points within `depth` of the extremes (robust to noise).
+      Eigen::Vector3d near_sum = Eigen::Vector3d::Zero(), far_sum = Eigen::Vector3d::Zero();
+      int near_n = 0, far_n = 0;
+      for (const auto& [x, q] : swept) {
+        if (x <= near + depth) {
+          near_sum += points[q];
+          ++near_n;
+        }
+        if (x >= far - depth) {
+          far_sum += points[q];
+          ++far_n;
+        }
+      }
+      const Eigen::Vector3d ca = near_sum / near_n, cb = far_sum / far_n;
+      const double width = (cb - ca).dot(d);
+      if (width < options.min_width_m || width > max_width) continue;
+      // Both pads push along +-d; the grasp holds when the line between the contacts lies in
+      // both friction cones around d.
+      const double angle = AngleDeg(d, cb - ca);
+      if (angle > cone_deg) continue;
+      ++result.antipodal_pairs;
+      GraspSuggestion s;
+      s.point_a = static_cast<uint32_t>(a);
+      s.point_b = static_cast<uint32_t>(far_index);
+      s.contact_a = ca;
+      s.contact_b = cb;
+      s.normal_a = normals[a];
+      s.normal_b = d;
+      s.width_m = width;
+      s.cone_angle_deg = angle;
+      Grasp& g = s.grasp;
+      // Fingertips at the deeper of the two contacts, centred between the pads.
+      const double tip = std::max((ca - points[a]).dot(z), (cb - points[a]).dot(z));
+      g.position_in_object = points[a] + 0.5 * ((ca + cb) - 2 * points[a]).dot(d) * d + tip * z +
+                             0.5 * ((ca + cb) - 2 * points[a]).dot(y) * y;
+      g.closing_in_object = d;
+      g.approach_in_object = z;
+      finish(std::move(s));
+    }
+  }
 
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const GraspSuggestion& x, const GraspSuggestion& y) {

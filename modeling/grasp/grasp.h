@@ -18,9 +18,19 @@
 //      W - 2 * finger_clearance: the finger at a pushes along +d, the one at b along -d, and each
 //      push must lie inside the contact's friction cone around its inward normal:
 //        angle(d, -n_a) <= atan(mu)  and  angle(-d, -n_b) <= atan(mu);
-//   3. the grasp: position = the contacts' midpoint, closing axis = d, approach axis = the
-//      straight-down direction (-z) made perpendicular to d (horizontal and towards the object's
-//      centre when d is vertical); opening = width + 2 * finger_clearance;
+//   2b. pad contacts (`pad_contacts`), for models with few points on some faces: a contact a on
+//      a flat neighbourhood (PCA surface variation <= `max_surface_variation`) is pressed by a
+//      flat finger pad along d = -n_a; the other pad meets the far side wherever the object first
+//      reaches it inside the pad's sweep (finger_width across, finger_length back from the
+//      fingertip level), a face or an edge alike. Each side is the mean of the swept points
+//      within `contact_depth_m` of the outermost one; width = their distance along d. Rejected
+//      when something in the sweep lies in front of a, when the object reaches farther just
+//      beside the pad (the sweep missed the far side), or when the line between the contacts
+//      leaves the friction cone around d (both pad normals are +-d);
+//   3. the grasp: position = the contacts' midpoint (pad contacts: fingertips at the deeper
+//      contact), closing axis = d, approach axis = the straight-down direction (-z) made
+//      perpendicular to d (horizontal and towards the object's centre when d is vertical);
+//      opening = width + 2 * finger_clearance;
 //   4. rejected when any corner of the gripper boxes (GripperBoxes) lies below the support plane
 //      plus `plane_clearance_m`, or when it is out of the arm's reach (only when a
 //      camera_from_object pose is given);
@@ -83,7 +93,7 @@ struct GraspSuggestOptions {
   // Number of suggestions returned.
   int top = 5;
   // Neighbourhood radius of the normal PCA, m.
-  double normal_radius_m = 0.012;
+  double normal_radius_m = 0.02;
   // Fewest neighbours (the point included) for a normal.
   int min_normal_neighbors = 6;
   // Contact candidates: one point per voxel of this side, m (0 = every point).
@@ -96,6 +106,13 @@ struct GraspSuggestOptions {
   double plane_clearance_m = 0.003;
   // Pre-grasp stand-off written into suggested grasps, m.
   double approach_distance_m = 0.1;
+  // Also make pad contacts (step 2b above).
+  bool pad_contacts = true;
+  // Pad contacts: largest surface variation of the contact's PCA neighbourhood (smallest
+  // eigenvalue / sum of the three; 0 = a plane, 1/3 = isotropic).
+  double max_surface_variation = 0.02;
+  // Pad contacts: the points within this distance of the outermost one form the contact, m.
+  double contact_depth_m = 0.002;
   // Score weights.
   double weight_friction = 1.0;
   double weight_width = 0.5;
@@ -145,6 +162,12 @@ struct GraspSuggestResult {
 std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>& points,
                                              double radius_m, int min_neighbors,
                                              const Eigen::Vector3d& centre);
+// The same, also giving each point's surface variation (smallest PCA eigenvalue / sum; 1 where
+// there is no normal).
+std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>& points,
+                                             double radius_m, int min_neighbors,
+                                             const Eigen::Vector3d& centre,
+                                             std::vector<double>* variation);
 
 // Suggests grasps on `model` (its points and bounding box). When `camera_from_object` is given
 // (the object as the drone's camera sees it, the unrectified left camera), candidates whose

@@ -7,8 +7,12 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include <filesystem>
+
+#include "io/capture.h"
 #include "io/error.h"
 #include "io/options.h"
+#include "modeling/build.h"
 #include "modeling/synth/synth.h"
 
 namespace aerograsp {
@@ -252,6 +256,48 @@ TEST(GraspEdit, AimingTheAxesKeepsThemOrthonormal) {
   EXPECT_EQ(c.approach_in_object, g.approach_in_object);
   EXPECT_THROW(AimGraspApproach(g, g.position_in_object), Error);
   EXPECT_THROW(AimGraspClosing(g, g.position_in_object + Eigen::Vector3d(0, 0, 0.04)), Error);
+}
+
+// The model built from the bundled sample (36 views at 35 deg elevation, 960x540) has few points
+// on some faces: 11 on +x and a single one on +y below the top edge, against 137 on -y. The
+// antipodal pairs of PCA normals find nothing there; the pad contacts pair the -y face with the
+// +y top edge that the finger pad sweeps over.
+TEST(GraspSuggest, BuiltSampleModelTopSuggestionGripsOppositeFacesAtTheBoxWidth) {
+  if (!std::filesystem::exists("samples/box_orbit/calibration.yaml")) {
+    GTEST_SKIP() << "samples/box_orbit missing";
+  }
+  const std::unique_ptr<Capture> capture = Capture::Open("samples/box_orbit");
+  const BuildResult built = BuildModel(*capture, BuildOptions(), nullptr);
+  const Model& model = built.model;
+  const SynthObject box = MakeSynthObject("box");  // The renderer's box: 0.16 x 0.10 x 0.07 m.
+  const ArmOptions arm;
+  const Eigen::Matrix4d camera_from_object = GraspReadyCameraFromObject(arm, box.Centre());
+  const GraspSuggestResult r =
+      SuggestGrasps(model, GraspSuggestOptions(), nullptr, &camera_from_object, arm);
+  ASSERT_FALSE(r.suggestions.empty());
+  const GraspSuggestion& top = r.suggestions[0];
+  std::printf(
+      "built sample: %zu points; top of %zu: width %.2f mm (box %.0f mm), contacts y %.1f / %.1f "
+      "mm, closing (%.3f, %.3f, %.3f), cone %.1f deg, score %.3f, reachable %d; %d contacts, %d "
+      "pairs, %.2f s\n",
+      model.num_points(), r.suggestions.size(), 1000 * top.width_m, 1000 * box.size_m.y(),
+      1000 * top.contact_a.y(), 1000 * top.contact_b.y(), top.grasp.closing_in_object.x(),
+      top.grasp.closing_in_object.y(), top.grasp.closing_in_object.z(), top.cone_angle_deg,
+      top.score.total, top.arm.reachable, r.contact_candidates, r.antipodal_pairs, r.seconds);
+  // Opposite faces: the contacts lie on the +-y faces, one on each, closing across them.
+  const double half_y = 0.5 * box.size_m.y();
+  EXPECT_NEAR(std::abs(top.contact_a.y()), half_y, 0.004);
+  EXPECT_NEAR(std::abs(top.contact_b.y()), half_y, 0.004);
+  EXPECT_LT(top.contact_a.y() * top.contact_b.y(), 0);
+  EXPECT_GT(std::abs(top.grasp.closing_in_object.y()), std::cos(10 * M_PI / 180));
+  EXPECT_NEAR(top.width_m, box.size_m.y(), 0.002);
+  EXPECT_TRUE(top.arm.reachable);
+  // The contacts are on the box, above the support plane.
+  for (const Eigen::Vector3d& c : {top.contact_a, top.contact_b}) {
+    EXPECT_LT(std::abs(c.x()), 0.5 * box.size_m.x() + 0.003);
+    EXPECT_GT(c.z(), 0);
+    EXPECT_LT(c.z(), box.size_m.z() + 0.003);
+  }
 }
 
 }  // namespace
