@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# End-to-end: `aerograsp grasp add|list|remove|suggest` on a model built from the bundled sample.
+# Good edits round-trip through the file (JSON listing); bad input (a missing file, bad numbers,
+# an unknown grasp name, a taken name, non-orthogonal axes, bad options) gives a message naming
+# the thing, a non-zero exit, and leaves the model file byte for byte as it was.
+set -euo pipefail
+BIN=${1:-${AEROGRASP_BIN:-build/bin/aerograsp}}
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+expect_rc() {  # expect_rc CODE command...
+  local want=$1; shift
+  set +e; "$@" >"$TMP/out" 2>"$TMP/err"; local rc=$?; set -e
+  [ $rc -eq "$want" ] || fail "$* returned $rc, expected $want: $(cat "$TMP/err")"
+}
+expect_err() {  # expect_err TEXT: the last command's stderr names TEXT
+  grep -qF -- "$1" "$TMP/err" || fail "the error does not name '$1': $(cat "$TMP/err")"
+}
+M="$TMP/box.agm"
+"$BIN" -q build samples/box_orbit -o "$M"
+
+# add, list (JSON), the file keeps the grasp.
+"$BIN" -q grasp add "$M" --name top --position 0,0,0.07 --approach 0,0,-1 --closing 0,1,0 \
+  --width 0.11
+"$BIN" -q grasp add "$M" --name side --position 0.08,0,0.035 --approach -1,0,0 --closing 0,1,0
+"$BIN" --json grasp list "$M" >"$TMP/list.json"
+python3 - "$TMP/list.json" <<'PY'
+import json, sys
+g = json.load(open(sys.argv[1]))["grasps"]
+assert [x["name"] for x in g] == ["top", "side"], g
+top = g[0]
+assert top["position_m"] == [0.0, 0.0, 0.07], top
+assert top["approach"] == [0.0, 0.0, -1.0] and top["closing"] == [0.0, 1.0, 0.0], top
+assert abs(top["opening_width_m"] - 0.11) < 1e-12, top
+assert abs(g[1]["opening_width_m"] - 0.08) < 1e-12, g[1]  # The default width.
+PY
+
+# Bad input: a clear message, a non-zero exit, the model unchanged, no temporary file left.
+cp "$M" "$TMP/before.agm"
+unchanged() {
+  cmp -s "$M" "$TMP/before.agm" || fail "the model changed after a failed command"
+  ! ls "$TMP" | grep -q '\.tmp' || fail "temporary file left behind"
+}
+expect_rc 1 "$BIN" grasp list "$TMP/no_such.agm"; expect_err "no_such.agm"
+expect_rc 1 "$BIN" grasp add "$TMP/no_such.agm" --name a --position 0,0,0 --approach 0,0,-1 \
+  --closing 1,0,0; expect_err "no_such.agm"
+[ ! -e "$TMP/no_such.agm" ] || fail "a model was written for a missing file"
+expect_rc 2 "$BIN" grasp add "$M" --name a --position 0,abc,0 --approach 0,0,-1 --closing 1,0,0
+expect_err "--position"; expect_err "abc"; unchanged
+expect_rc 2 "$BIN" grasp add "$M" --name a --position 0,0 --approach 0,0,-1 --closing 1,0,0
+expect_err "expected 3 comma-separated numbers"; unchanged
+expect_rc 1 "$BIN" grasp add "$M" --name a --position 0,0,0 --approach 0,0,-1 --closing 1,0,1
+expect_err "grasp 'a'"; expect_err "orthogonal"; unchanged
+expect_rc 1 "$BIN" grasp add "$M" --name a --position 0,0,0 --approach 0,0,-1 --closing 1,0,0 \
+  --width -0.01; expect_err "opening width"; unchanged
+expect_rc 1 "$BIN" grasp add "$M" --name top --position 0,0,0 --approach 0,0,-1 --closing 1,0,0
+expect_err "'top'"; unchanged
+expect_rc 1 "$BIN" grasp remove "$M" --name nosuch; expect_err "'nosuch'"; expect_err "top, side"
+unchanged
+# One unknown name among good ones removes nothing.
+expect_rc 1 "$BIN" grasp remove "$M" --name top --name nosuch; expect_err "'nosuch'"; unchanged
+expect_rc 2 "$BIN" grasp suggest "$M" --friction -1; expect_err "grasp.friction"; unchanged
+expect_rc 2 "$BIN" grasp suggest "$M" --camera-from-object 1,2,x; expect_err "--camera-from-object"
+unchanged
+expect_rc 2 "$BIN" grasp suggest "$M" -o "$TMP/other.agm"; expect_err "--write"; unchanged
+[ ! -e "$TMP/other.agm" ] || fail "--output without --write wrote a file"
+
+# remove.
+"$BIN" -q grasp remove "$M" --name side
+"$BIN" --json grasp list "$M" >"$TMP/list.json"
+python3 -c 'import json,sys; g=json.load(open(sys.argv[1]))["grasps"]; assert [x["name"] for x in g] == ["top"], g' \
+  "$TMP/list.json"
+
+# suggest on the built model: across the box's 0.10 m sides; --write -o leaves MODEL as it is.
+cp "$M" "$TMP/before.agm"
+"$BIN" --json grasp suggest "$M" --top 3 --write -o "$TMP/suggested.agm" >"$TMP/suggest.json"
+unchanged
+python3 - "$TMP/suggest.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+assert s["points"] > 300, s["points"]
+top = s["suggestions"][0]
+(ax, ay, az), (bx, by, bz) = top["contacts_m"]
+assert ay * by < 0 and abs(abs(ay) - 0.05) < 0.004 and abs(abs(by) - 0.05) < 0.004, top
+assert abs(top["width_m"] - 0.10) < 0.002, top["width_m"]
+assert abs(top["closing"][1]) > 0.98, top["closing"]
+assert len(s["suggestions"]) == 3, len(s["suggestions"])
+print("grasp_cli_test: top suggestion width %.1f mm, contacts y %.1f / %.1f mm"
+      % (1000 * top["width_m"], 1000 * ay, 1000 * by))
+PY
+"$BIN" --json grasp list "$TMP/suggested.agm" >"$TMP/list.json"
+python3 -c 'import json,sys; g=json.load(open(sys.argv[1]))["grasps"]; assert [x["name"] for x in g] == ["top", "suggested-1", "suggested-2", "suggested-3"], g' \
+  "$TMP/list.json"
+echo "grasp_cli_test: ok"
