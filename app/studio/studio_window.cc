@@ -740,6 +740,7 @@ bool StudioWindow::OpenModel(const QString& path, QString* error) {
     model_path_ = path;
     dirty_ = false;
     AddRecent(path);
+    if (!capture_ && !building()) tabs_->setCurrentIndex(2);  // Nothing to show in Capture.
     Log(QString("opened model %1 (%2 points, %3 grasps)")
             .arg(path)
             .arg(model_.num_points())
