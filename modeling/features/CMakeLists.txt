@@ -1,6 +1,7 @@
-# Exchangeable detectors and descriptors: OpenCV's, and the project's own BRIEF, DAISY and SURF
+# Exchangeable detectors and descriptors: OpenCV's, and the project's own BRIEF, DAISY, SURF and
+# single-scale SIFT descriptor
 # (SURF only with AEROGRASP_WITH_SURF: it is patent-encumbered in some places).
-set(AEROGRASP_FEATURES_SRCS features.cc brief.cc daisy.cc)
+set(AEROGRASP_FEATURES_SRCS features.cc brief.cc daisy.cc sift_fast.cc)
 if(AEROGRASP_WITH_SURF)
   list(APPEND AEROGRASP_FEATURES_SRCS surf.cc)
 endif()
@@ -16,4 +17,6 @@ endif()
 aerograsp_add_test(NAME features_descriptors_test SRCS descriptors_test.cc
   LINK aerograsp_features)
 aerograsp_add_test(NAME features_quality_test SRCS features_quality_test.cc
+  LINK aerograsp_features)
+aerograsp_add_test(NAME features_sift_fast_test SRCS sift_fast_test.cc
   LINK aerograsp_features)

@@ -11,6 +11,7 @@
 #include "io/options.h"
 #include "modeling/features/brief.h"
 #include "modeling/features/daisy.h"
+#include "modeling/features/sift_fast.h"
 #ifdef AEROGRASP_WITH_SURF
 #include "modeling/features/surf.h"
 #endif
@@ -61,7 +62,12 @@ void RegisterBuiltins(FactoryTable* t) {
   t->detectors["akaze"] = MakeAkaze;
   t->detectors["brisk"] = MakeBrisk;
   t->descriptors["orb"] = MakeOrb;
-  t->descriptors["sift"] = MakeSift;
+  // OpenCV's SIFT describes only its own keypoints (sift+sift); keypoints of single-scale detectors
+  // get the project's fast SIFT descriptor, interchangeable with it (modeling/features/sift_fast.h).
+  t->descriptors["sift"] = [](const FeatureOptions& o) -> cv::Ptr<cv::Feature2D> {
+    if (o.detector() == "sift") return MakeSift(o);
+    return SiftFastDescriptor::create();
+  };
   t->descriptors["akaze"] = MakeAkaze;
   t->descriptors["brisk"] = MakeBrisk;
   // The project's own descriptors and SURF (modeling/features/{brief,daisy,surf}.h).
