@@ -2,6 +2,7 @@
 // detector, whole frame and with the moving window, against the floor (feature extraction alone in
 // both full images), as a Markdown table.
 #include <algorithm>
+#include <ctime>
 #include <iomanip>
 #include <sstream>
 
@@ -15,6 +16,7 @@
 #include "io/options.h"
 #include "io/progress.h"
 #include "modeling/runtime/detector.h"
+#include "modeling/runtime/stereo_features.h"
 
 namespace aerograsp {
 namespace {
@@ -30,9 +32,17 @@ struct BenchDetectState {
   std::unique_ptr<CliOptions> cli;
 };
 
+// CPU time of the whole process (every thread), ms: the work done, whatever else the machine
+// is running.
+double ProcessCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
+
 struct Row {
   std::string mode;
-  double rectify = 0, features = 0, stereo = 0, matching = 0, pnp = 0, total = 0;
+  double rectify = 0, features = 0, stereo = 0, matching = 0, pnp = 0, total = 0, cpu = 0;
   int found = 0, frames = 0;
 };
 
@@ -55,7 +65,9 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   if (s.detector.max_features > 0) fo.max_features = s.detector.max_features;
   const FeatureExtractor extractor(fo);
   const RectifiedStereo rect = RectifiedStereo::Compute(capture->calibration());
-  double floor_ms = 0;
+  // Both as the pipeline extracts them (the two images at once, ExtractBoth) and one after the
+  // other on one core.
+  double floor_ms = 0, serial_floor_ms = 0, floor_cpu_ms = 0;
   for (int r = 0; r < s.repeats; ++r) {
     for (const StereoFrame& f : frames) {
       cv::Mat lg, rg, lr, rr;
@@ -64,15 +76,22 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
       if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
       if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
       rect.Rectify(lg, rg, &lr, &rr);
-      std::vector<cv::KeyPoint> kp;
-      cv::Mat desc;
+      std::vector<cv::KeyPoint> kp, kp_right;
+      cv::Mat desc, desc_right;
       Stopwatch clock;
+      const double cpu_start = ProcessCpuMs();
+      ExtractBoth(extractor, lr, cv::Rect(), rr, cv::Rect(), &kp, &desc, &kp_right, &desc_right);
+      floor_ms += clock.ElapsedMs();
+      floor_cpu_ms += ProcessCpuMs() - cpu_start;
+      clock.Restart();
       extractor.Extract(lr, cv::Rect(), &kp, &desc);
       extractor.Extract(rr, cv::Rect(), &kp, &desc);
-      floor_ms += clock.ElapsedMs();
+      serial_floor_ms += clock.ElapsedMs();
     }
   }
   floor_ms /= frames.size() * s.repeats;
+  serial_floor_ms /= frames.size() * s.repeats;
+  floor_cpu_ms /= frames.size() * s.repeats;
 
   std::vector<Row> rows;
   for (bool window : {false, true}) {
@@ -85,7 +104,9 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
       detector.Reset();
       for (const StereoFrame& f : frames) {
         CheckCancelled(context.progress());
+        const double cpu_start = ProcessCpuMs();
         const FrameDetections fd = detector.Process(f);
+        row.cpu += ProcessCpuMs() - cpu_start;
         row.rectify += fd.rectify_ms;
         row.total += fd.total_ms;
         for (const Detection& d : fd.detections) {
@@ -99,7 +120,7 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
       }
     }
     for (double* v :
-         {&row.rectify, &row.features, &row.stereo, &row.matching, &row.pnp, &row.total}) {
+         {&row.rectify, &row.features, &row.stereo, &row.matching, &row.pnp, &row.total, &row.cpu}) {
       *v /= row.frames;
     }
     rows.push_back(row);
@@ -112,18 +133,22 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
     << s.repeats << ", " << models.size() << " model(s), hypotheses " << s.detector.hypotheses
     << "\n\n";
   t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
-       "fps | found | total / floor |\n";
-  t << "|---|---|---|---|---|---|---|---|---|---|\n";
-  t << "| floor (features only, both full images) | | " << floor_ms << " | | | | " << floor_ms
-    << " | " << 1000.0 / floor_ms << " | | 1.0 |\n";
+       "fps | found | total / floor | CPU ms (all threads) |\n";
+  t << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  t << "| floor, one image after the other | | " << serial_floor_ms << " | | | | "
+    << serial_floor_ms << " | " << 1000.0 / serial_floor_ms << " | | " << std::setprecision(2)
+    << serial_floor_ms / floor_ms << std::setprecision(1) << " | |\n";
+  t << "| floor (features only, both full images at once) | | " << floor_ms << " | | | | "
+    << floor_ms << " | " << 1000.0 / floor_ms << " | | 1.0 | " << floor_cpu_ms << " |\n";
   nlohmann::json json = {{"feature_type", fo.type}, {"width", rect.width},
                          {"height", rect.height},   {"frames", frames.size()},
-                         {"floor_ms", floor_ms},    {"rows", nlohmann::json::array()}};
+                         {"floor_ms", floor_ms},    {"serial_floor_ms", serial_floor_ms},
+                         {"rows", nlohmann::json::array()}};
   for (const Row& r : rows) {
     t << "| " << r.mode << " | " << r.rectify << " | " << r.features << " | " << r.stereo << " | "
       << r.matching << " | " << r.pnp << " | " << r.total << " | " << 1000.0 / r.total << " | "
       << r.found << "/" << r.frames * models.size() << " | " << std::setprecision(2)
-      << r.total / floor_ms << std::setprecision(1) << " |\n";
+      << r.total / floor_ms << std::setprecision(1) << " | " << r.cpu << " |\n";
     json["rows"].push_back({{"mode", r.mode},
                             {"rectify_ms", r.rectify},
                             {"features_ms", r.features},
@@ -132,6 +157,7 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
                             {"pnp_ms", r.pnp},
                             {"total_ms", r.total},
                             {"fps", 1000.0 / r.total},
+                            {"cpu_ms", r.cpu},
                             {"found", r.found}});
   }
   context.Print(t.str());

@@ -375,6 +375,7 @@ bool DetectorOptions::Check(std::string* error) const {
     return fail("detect.window_margin_px/_ratio and detect.window_motion_gain must be >= 0");
   }
   if (window_min_px < 8) return fail("detect.window_min_px must be at least 8");
+  if (!(window_depth_ratio >= 0)) return fail("detect.window_depth_ratio must be >= 0");
   if (window_max_features != 0 && window_max_features < 10) {
     return fail("detect.window_max_features must be 0 or at least 10");
   }
@@ -436,6 +437,10 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.window_max_features", &window_max_features,
          "Most keypoints per image inside a search window (0 = as in the whole frame)")
       .Min(0);
+  r->Add("detect.window_depth_ratio", &window_depth_ratio,
+         "Window depth range: the object's last depth range widened by this fraction (0 = the "
+         "stereo depth limits)")
+      .Range(0, 10);
   r->Add("detect.retry_full_frame", &retry_full_frame,
          "When the windowed search fails, search the whole frame at once");
 }
@@ -463,6 +468,7 @@ struct Detector::Impl {
     double base_size = 0;
     // Moving window state.
     cv::Rect window;
+    double window_min_depth_m = 0, window_max_depth_m = 0;  // 0 = the stereo depth limits.
     bool has_last = false;
     Eigen::Vector2d last_centre_px = Eigen::Vector2d::Zero();
     Eigen::Vector2d motion_px = Eigen::Vector2d::Zero();
@@ -479,7 +485,9 @@ struct Detector::Impl {
   cv::Rect full;
   std::vector<ModelState> states;
 
-  Detection DetectModel(size_t m, const StereoFeatures& features) const;
+  // `features` may have sub-pixel refinement pending (refined in place for the pairs used).
+  Detection DetectModel(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
+                        const cv::Mat& right_rect) const;
   std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
@@ -665,20 +673,27 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
     Stopwatch model_clock;
     auto run = [&](const cv::Rect& window) {
       const bool whole = window == d.full;
+      StereoMatchOptions stereo = d.stereo_options;
+      if (!whole && s.window_max_depth_m > 0) {
+        stereo.min_depth_m = std::max(stereo.min_depth_m, s.window_min_depth_m);
+        stereo.max_depth_m = std::min(stereo.max_depth_m, s.window_max_depth_m);
+        if (stereo.max_depth_m <= stereo.min_depth_m) stereo = d.stereo_options;
+      }
       std::ostringstream key;
       key << (whole ? s.feature_key : s.window_feature_key) << "|" << window.x << "," << window.y
-          << "," << window.width << "," << window.height;
+          << "," << window.width << "," << window.height << "|" << stereo.min_depth_m << ","
+          << stereo.max_depth_m;
       auto it = cache.find(key.str());
       bool computed = false;
       if (it == cache.end()) {
         Cached c;
         c.features = ComputeStereoFeatures(
             left_rect, right_rect, d.rectified, whole ? *s.extractor : *s.window_extractor,
-            d.stereo_options, whole ? cv::Rect() : window, &c.timings);
+            stereo, whole ? cv::Rect() : window, &c.timings, /*defer_subpixel=*/true);
         it = cache.emplace(key.str(), std::move(c)).first;
         computed = true;
       }
-      Detection det = d.DetectModel(m, it->second.features);
+      Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect);
       det.window = window;
       if (computed) {
         det.time.features_ms = it->second.timings.features_ms;
@@ -704,7 +719,8 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
   return out;
 }
 
-Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
+Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat& left_rect,
+                                      const cv::Mat& right_rect) const {
   const Model& model = models[m];
   const ModelState& s = states[m];
   Detection det;
@@ -772,6 +788,20 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
       corr.push_back(c);
     }
   }
+  // Sub-pixel refinement of the scene features in `cs` (when pending), and their pixels and
+  // stereo points taken again.
+  auto refine_pixels = [&](std::vector<Correspondence>* cs) {
+    if (f.refined.empty()) return;
+    std::vector<int> scene;
+    for (const Correspondence& c : *cs) scene.push_back(c.scene);
+    RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, scene, &f);
+    for (Correspondence& c : *cs) {
+      c.point_in_cam = f.point_in_cam[c.scene];
+      c.left_px = {f.left_px[c.scene].x, f.left_px[c.scene].y};
+      c.right_px = {f.right_px[c.scene].x, f.right_px[c.scene].y};
+    }
+  };
+  refine_pixels(&corr);
   det.matches = static_cast<int>(corr.size());
   det.time.matching_ms = clock.ElapsedMs();
   clock.Restart();
@@ -899,6 +929,7 @@ Detection Detector::Impl::DetectModel(size_t m, const StereoFeatures& f) const {
   // Guided matching: more correspondences near the projected model points, then refine again.
   if (verified && options.guided_radius_px > 0) {
     std::vector<Correspondence> guided = GuidedMatches(m, f, R, t, corr);
+    refine_pixels(&guided);
     if (guided.size() > use.size()) {
       std::vector<int> again = collect(guided, R, t);
       if (again.size() >= use.size()) {
@@ -1019,6 +1050,7 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
 
 void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
   ModelState& s = states[m];
+  s.window_min_depth_m = s.window_max_depth_m = 0;
   if (!det.found) {
     s.window = full;
     s.has_last = false;
@@ -1027,7 +1059,7 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
   }
   const Eigen::Matrix3d R = det.left_rect_from_object.block<3, 3>(0, 0);
   const Eigen::Vector3d t = det.left_rect_from_object.block<3, 1>(0, 3);
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300, z0 = 1e300, z1 = 0;
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();
   for (const auto& corner : s.corners_in_object) {
     const Eigen::Vector3d p = R * corner + t;
@@ -1036,6 +1068,8 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
       s.has_last = false;
       return;
     }
+    z0 = std::min(z0, p.z());
+    z1 = std::max(z1, p.z());
     const Eigen::Vector2d u = pinhole.Left(p);
     x0 = std::min(x0, u.x());
     y0 = std::min(y0, u.y());
@@ -1076,6 +1110,10 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
                                   static_cast<int>(std::ceil(std::min(y1, 1e6)))));
   s.window = window & full;
   if (s.window.width < 8 || s.window.height < 8) s.window = full;
+  if (options.window_depth_ratio > 0 && s.window != full) {
+    s.window_min_depth_m = z0 / (1 + options.window_depth_ratio);
+    s.window_max_depth_m = z1 * (1 + options.window_depth_ratio);
+  }
 }
 
 nlohmann::json MatrixToJson(const Eigen::Matrix4d& m) {

@@ -113,6 +113,11 @@ struct DetectorOptions {
   // Most keypoints per image inside a search window (0 = as many as in the whole frame): the
   // window holds mostly the object, so fewer keypoints still cover it and cost less to describe.
   int window_max_features = 1000;
+  // Depth searched inside a window: the object's depth range at the last pose, its near end
+  // divided and its far end multiplied by 1 + this fraction (within the stereo depth limits; 0 =
+  // the stereo depth limits). The right image is then searched only over the disparities of that
+  // range, not over every disparity down to stereo.min_depth_m.
+  double window_depth_ratio = 1.0;
   // When the windowed search fails, search the whole frame in the same frame (instead of from
   // the next frame on, as Algorithm 2 does).
   bool retry_full_frame = true;

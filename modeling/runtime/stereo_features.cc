@@ -10,6 +10,7 @@
 #include "io/options.h"
 #include "io/progress.h"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace aerograsp {
@@ -31,8 +32,12 @@ void RefineSubpixel(const cv::Mat& gray, std::vector<cv::Point2f>* pts) {
 // and triangulates the rest again.
 void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
                          const StereoMatchOptions& o, StereoFeatures* f) {
-  RefineSubpixel(left, &f->left_px);
-  RefineSubpixel(right, &f->right_px);
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (i == 0) RefineSubpixel(left, &f->left_px);
+      if (i == 1) RefineSubpixel(right, &f->right_px);
+    }
+  }, 2);
   const double fb = rect.f * rect.baseline_m;
   const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
   StereoFeatures kept;
@@ -119,6 +124,18 @@ int HammingDistance(const uint8_t* a, const uint8_t* b, int bytes) {
   if (kHasPopcnt) return HammingPopcnt(a, b, bytes);
 #endif
   return HammingWords(a, b, bytes);
+}
+
+void ExtractBoth(const FeatureExtractor& extractor, const cv::Mat& left, const cv::Rect& left_roi,
+                 const cv::Mat& right, const cv::Rect& right_roi,
+                 std::vector<cv::KeyPoint>* left_keypoints, cv::Mat* left_descriptors,
+                 std::vector<cv::KeyPoint>* right_keypoints, cv::Mat* right_descriptors) {
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (i == 0) extractor.Extract(left, left_roi, left_keypoints, left_descriptors);
+      if (i == 1) extractor.Extract(right, right_roi, right_keypoints, right_descriptors);
+    }
+  }, 2);
 }
 
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type) {
@@ -221,23 +238,30 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
 StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
                                      const RectifiedStereo& rect, const FeatureExtractor& extractor,
                                      const StereoMatchOptions& o, const cv::Rect& roi,
-                                     StereoTimings* timings) {
+                                     StereoTimings* timings, bool defer_subpixel) {
   Stopwatch clock;
   std::vector<cv::KeyPoint> lk, rk;
   cv::Mat ldesc, rdesc;
   cv::Rect right_roi;
   if (roi.area() > 0) {
-    const int d_max = static_cast<int>(std::ceil(rect.f * rect.baseline_m / o.min_depth_m));
-    right_roi = cv::Rect(roi.x - d_max, roi.y - 2, roi.width + d_max, roi.height + 4) &
+    // A right feature of a left one inside `roi` lies between the disparities of the depth
+    // limits, plus the row tolerance and a few pixels for the descriptor's support.
+    const double fb = rect.f * rect.baseline_m;
+    const int d_max = static_cast<int>(std::ceil(fb / o.min_depth_m));
+    const int d_min = std::max(0, static_cast<int>(std::floor(fb / o.max_depth_m)) - 4);
+    const int pad_y = static_cast<int>(std::ceil(o.max_row_diff_px)) + 2;
+    right_roi = cv::Rect(cv::Point(roi.x - d_max, roi.y - pad_y),
+                         cv::Point(roi.x + roi.width - d_min, roi.y + roi.height + pad_y)) &
                 cv::Rect(0, 0, right.cols, right.rows);
   }
-  extractor.Extract(left, roi, &lk, &ldesc);
-  extractor.Extract(right, right_roi, &rk, &rdesc);
+  ExtractBoth(extractor, left, roi, right, right_roi, &lk, &ldesc, &rk, &rdesc);
   const double extract_ms = clock.ElapsedMs();
   clock.Restart();
   StereoFeatures out = MatchStereo(lk, ldesc, rk, rdesc, rect, o, extractor.norm_type());
   double refine_ms = 0;
-  if (o.subpixel && IntegerDetector(extractor.options().detector())) {
+  if (o.subpixel && IntegerDetector(extractor.options().detector()) && defer_subpixel) {
+    out.refined.assign(out.size_pairs(), 0);
+  } else if (o.subpixel && IntegerDetector(extractor.options().detector())) {
     // Only the kept pairs are refined (a fraction of the keypoints: cornerSubPix on every
     // keypoint cost as much as the stereo matching); pairs that leave the stereo constraints
     // after the refinement are dropped and the others triangulated again.
@@ -251,6 +275,40 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
     timings->matching_ms = clock.ElapsedMs() - refine_ms;
   }
   return out;
+}
+
+void RefineStereoPairs(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
+                       const StereoMatchOptions& o, const std::vector<int>& indices,
+                       StereoFeatures* f) {
+  if (f->refined.empty()) return;
+  std::vector<int> pending;
+  std::vector<cv::Point2f> pl, pr;
+  for (int i : indices) {
+    if (i < 0 || i >= static_cast<int>(f->refined.size()) || f->refined[i]) continue;
+    f->refined[i] = 1;
+    pending.push_back(i);
+    pl.push_back(f->left_px[i]);
+    pr.push_back(f->right_px[i]);
+  }
+  if (pending.empty()) return;
+  RefineSubpixel(left, &pl);
+  RefineSubpixel(right, &pr);
+  const double fb = rect.f * rect.baseline_m;
+  const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
+  for (size_t k = 0; k < pending.size(); ++k) {
+    const double disparity = pl[k].x - pr[k].x;
+    if (std::abs(pl[k].y - pr[k].y) > o.max_row_diff_px || disparity < d_min ||
+        disparity > d_max) {
+      continue;
+    }
+    const int i = pending[k];
+    const double z = fb / disparity;
+    const double y = 0.5 * (pl[k].y + pr[k].y);
+    f->left_px[i] = pl[k];
+    f->right_px[i] = pr[k];
+    f->point_in_cam[i] = Eigen::Vector3d((pl[k].x - rect.cx) * z / rect.f,
+                                         (y - rect.cy) * z / rect.f, z);
+  }
 }
 
 }  // namespace aerograsp

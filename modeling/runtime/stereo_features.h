@@ -55,6 +55,9 @@ struct StereoFeatures {
   int num_left = 0;                           // Keypoints detected in each image before the filter.
   int num_right = 0;
   std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints (for drawing candidates).
+  // Sub-pixel refinement left for later (ComputeStereoFeatures with `defer_subpixel`): one flag
+  // per pair, 1 once RefineStereoPairs refined it. Empty when nothing is pending.
+  std::vector<uint8_t> refined;
 
   size_t size_pairs() const { return left_px.size(); }
 };
@@ -70,13 +73,31 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
                            const RectifiedStereo& rectified, const StereoMatchOptions& options,
                            int norm_type);
 
-// Extracts features in both rectified grey images (inside `roi` of the left image; the right
-// search region is widened left by the largest disparity) and matches them.
+// Extracts features in both rectified grey images (ExtractBoth; inside `roi` of the left image,
+// the right search region widened left by the largest disparity) and matches them.
+// With `defer_subpixel` the sub-pixel refinement (options.subpixel, integer detectors) is not
+// done here: `refined` flags every pair as pending, and RefineStereoPairs refines the pairs a
+// caller actually uses (the detector: those matched to the model, a fraction of all pairs).
 StereoFeatures ComputeStereoFeatures(const cv::Mat& left_rect_gray, const cv::Mat& right_rect_gray,
                                      const RectifiedStereo& rectified,
                                      const FeatureExtractor& extractor,
                                      const StereoMatchOptions& options, const cv::Rect& roi = {},
-                                     StereoTimings* timings = nullptr);
+                                     StereoTimings* timings = nullptr,
+                                     bool defer_subpixel = false);
+
+// Refines the pending pairs among `indices` in place (both pixels with cv::cornerSubPix, then
+// triangulated again); a pair the refinement would move out of the row or disparity limits keeps
+// its detected pixels. Pairs already refined, or nothing pending, are left as they are.
+void RefineStereoPairs(const cv::Mat& left_rect_gray, const cv::Mat& right_rect_gray,
+                       const RectifiedStereo& rectified, const StereoMatchOptions& options,
+                       const std::vector<int>& indices, StereoFeatures* features);
+
+// Extracts the features of both images at once (one worker per image on OpenCV's thread pool;
+// the same keypoints and descriptors as two calls in a row).
+void ExtractBoth(const FeatureExtractor& extractor, const cv::Mat& left, const cv::Rect& left_roi,
+                 const cv::Mat& right, const cv::Rect& right_roi,
+                 std::vector<cv::KeyPoint>* left_keypoints, cv::Mat* left_descriptors,
+                 std::vector<cv::KeyPoint>* right_keypoints, cv::Mat* right_descriptors);
 
 // Descriptor distance in the units of StereoMatchOptions (bits, or L2).
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type);
