@@ -7,7 +7,12 @@
 // rectified camera is scaled with it (the x focal length sets the disparity range), so the stereo
 // filter sees the same geometry at every size. Printed as Markdown laid out like Table 1 (rows
 // descriptors, columns detector x size) plus the mean stereo pairs kept; --csv writes one line per
-// pair and size, --json the same numbers.
+// pair and size, --json the same numbers. `--sift-descriptor` instead compares the SIFT descriptor
+// alone on the left images: OpenCV's cv::SIFT::compute against the project's single-scale one
+// (modeling/features/sift_fast.h) on 500/1000/2000 FAST keypoints, in thread CPU ms per image,
+// single-threaded, the minimum of repeated runs.
+#include <time.h>
+
 #include <algorithm>
 #include <iomanip>
 #include <sstream>
@@ -22,6 +27,7 @@
 #include "io/progress.h"
 #include "io/rectify.h"
 #include "modeling/features/features.h"
+#include "modeling/features/sift_fast.h"
 #include "modeling/runtime/stereo_features.h"
 
 namespace aerograsp {
@@ -32,6 +38,7 @@ struct BenchFeaturesState {
   std::string sizes = "640x480,1280x720";
   int frames = 5;
   std::string csv;
+  bool sift_descriptor = false;
   CaptureOptions capture;
   FeatureOptions features;
   StereoMatchOptions stereo;
@@ -83,6 +90,80 @@ RectifiedStereo Scaled(const RectifiedStereo& native, const cv::Size& size) {
   return r;
 }
 
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+// OpenCV's SIFT descriptor against the project's on the same FAST keypoints (octave 0, size 7,
+// random angles), one thread, minimum over the images and 5 repetitions of thread CPU time.
+int BenchSiftDescriptor(const std::vector<cv::Size>& sizes,
+                        const std::vector<std::vector<std::pair<cv::Mat, cv::Mat>>>& pairs,
+                        CommandContext& context) {
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const auto opencv = cv::SIFT::create();
+  const auto ours = SiftFastDescriptor::create();
+  std::ostringstream t;
+  t << "\nSIFT descriptor only (left images), thread CPU ms per image, one thread, minimum of "
+    << pairs[0].size() << " image(s) x 5 runs\n\n| size | keypoints | OpenCV SIFT compute | "
+    << "aerograsp SIFT | speed-up | mean cosine |\n|---|---|---|---|---|---|\n";
+  nlohmann::json json = nlohmann::json::array();
+  for (size_t k = 0; k < sizes.size(); ++k) {
+    for (const int count : {500, 1000, 2000}) {
+      double best_cv = 1e30, best_ours = 1e30, cosine = 0;
+      int described = 0;
+      for (const auto& [left, right] : pairs[k]) {
+        // The highest FAST threshold that finds enough corners.
+        std::vector<cv::KeyPoint> kp;
+        for (const int threshold : {20, 10, 5, 2, 1}) {
+          cv::FastFeatureDetector::create(threshold, true)->detect(left, kp);
+          if (static_cast<int>(kp.size()) >= count) break;
+        }
+        SelectEvenly(&kp, left.size(), 8, count);
+        cv::RNG rng(1);
+        for (auto& p : kp) {
+          p.octave = 0;
+          p.size = 7.f;
+          p.angle = rng.uniform(0.f, 360.f);
+        }
+        described = static_cast<int>(kp.size());
+        cv::Mat d_cv, d_ours;
+        for (int rep = 0; rep < 5; ++rep) {
+          std::vector<cv::KeyPoint> a = kp, b = kp;
+          double t0 = ThreadCpuMs();
+          opencv->compute(left, a, d_cv);
+          best_cv = std::min(best_cv, ThreadCpuMs() - t0);
+          t0 = ThreadCpuMs();
+          ours->compute(left, b, d_ours);
+          best_ours = std::min(best_ours, ThreadCpuMs() - t0);
+        }
+        double c = 0;
+        for (int i = 0; i < d_cv.rows; ++i) {
+          c += d_cv.row(i).dot(d_ours.row(i)) /
+               std::max(1e-9, cv::norm(d_cv.row(i)) * cv::norm(d_ours.row(i)));
+        }
+        cosine = d_cv.rows ? c / d_cv.rows : 0;
+      }
+      t << "| " << SizeName(sizes[k]) << " | " << described << " | " << std::fixed
+        << std::setprecision(2) << best_cv << " | " << best_ours << " | " << std::setprecision(1)
+        << best_cv / std::max(best_ours, 1e-6) << "x | " << std::setprecision(6) << cosine
+        << " |\n";
+      json.push_back({{"width", sizes[k].width},
+                      {"height", sizes[k].height},
+                      {"keypoints", described},
+                      {"opencv_ms", best_cv},
+                      {"aerograsp_ms", best_ours},
+                      {"mean_cosine", cosine}});
+    }
+  }
+  cv::setNumThreads(threads);
+  context.Print(t.str());
+  context.EmitJson(nlohmann::json{{"sift_descriptor", json}});
+  return 0;
+}
+
 int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
   s.cli->Apply();
   if (s.cli->wrote_config()) return 0;
@@ -110,6 +191,7 @@ int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
       pairs[k].emplace_back(l, r);
     }
   }
+  if (s.sift_descriptor) return BenchSiftDescriptor(sizes, pairs, context);
 
   const auto has = [](const std::vector<std::string>& names, const std::string& name) {
     return std::find(names.begin(), names.end(), name) != names.end();
@@ -280,6 +362,9 @@ void RegisterBenchFeaturesCommand(CLI::App& bench, RunFunction* run) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--csv", state->csv, "Also write the measurements as CSV to FILE");
+  cmd->add_flag("--sift-descriptor", state->sift_descriptor,
+                "Instead: OpenCV's SIFT descriptor against aerograsp's on 500/1000/2000 FAST "
+                "keypoints, thread CPU ms per image");
   state->capture.Register(&state->registry);
   state->features.Register(&state->registry);
   state->stereo.Register(&state->registry);

@@ -20,6 +20,9 @@ constexpr float kOutputScale = 512.f;                   // Unit vector to intege
 constexpr int kRowStride = (kCells + 2) * (kBins + 2);  // Padded histogram: one cell/bin margin.
 constexpr int kCellStride = kBins + 2;
 constexpr int kHistLength = (kCells + 2) * kRowStride;
+constexpr int kChunk = 64;
+constexpr int kCopies = 4;  // Copies of the histogram accumulated in turn (a power of two).  //
+                            // Samples whose weights are computed before they are accumulated.
 
 // Sample window of one keypoint size: cell width, radius and the Gaussian weight per offset.
 struct Window {
@@ -60,6 +63,18 @@ struct Gradients {
   cv::Mat magnitude, orientation;
 };
 
+// Per-thread buffers kept from one call to the next: fresh megabyte-sized allocations cost more
+// in page faults than the blur itself.
+struct Scratch {
+  std::vector<float> blurred, magnitude, orientation, dx, dy;
+};
+
+cv::Mat Plane(std::vector<float>* buffer, const cv::Size& size) {
+  const size_t n = static_cast<size_t>(size.area());
+  if (buffer->size() < n) buffer->resize(n);
+  return cv::Mat(size, CV_32F, buffer->data());
+}
+
 // The box of pixels whose gradient some keypoint's window reaches (inside the image's interior).
 cv::Rect GradientBox(const std::vector<cv::KeyPoint>& keypoints, const std::vector<int>& radius,
                      const cv::Size& image) {
@@ -79,7 +94,8 @@ cv::Rect GradientBox(const std::vector<cv::KeyPoint>& keypoints, const std::vect
   return cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
 }
 
-Gradients ComputeGradients(const cv::Mat& gray, const cv::Rect& box, double sigma) {
+Gradients ComputeGradients(const cv::Mat& gray, const cv::Rect& box, double sigma,
+                           Scratch* scratch) {
   Gradients g;
   g.box = box;
   // Blur the box plus one pixel (for the central differences). The header without a parent
@@ -90,13 +106,16 @@ Gradients ComputeGradients(const cv::Mat& gray, const cv::Rect& box, double sigm
   const float sig = std::sqrt(std::max(float(sigma * sigma) - 0.25f, 0.01f));
   const int ksize = cvRound(sig * 4 * 2 + 1) | 1;  // cv::GaussianBlur's choice for float images.
   const cv::Mat kernel = cv::getGaussianKernel(ksize, sig, CV_32F);
-  cv::Mat blurred;
+  cv::Mat blurred = Plane(&scratch->blurred, blur_box.size());
   cv::sepFilter2D(own(blur_box), blurred, CV_32F, kernel, kernel, cv::Point(-1, -1), 0,
                   cv::BORDER_REFLECT_101);
 
-  g.magnitude.create(box.size(), CV_32F);
-  g.orientation.create(box.size(), CV_32F);
-  std::vector<float> dx(static_cast<size_t>(box.width)), dy(dx.size());
+  g.magnitude = Plane(&scratch->magnitude, box.size());
+  g.orientation = Plane(&scratch->orientation, box.size());
+  scratch->dx.resize(static_cast<size_t>(box.width));
+  scratch->dy.resize(static_cast<size_t>(box.width));
+  float* dx = scratch->dx.data();
+  float* dy = scratch->dy.data();
   const float to_bins = kBins / 360.f;
   for (int y = 0; y < box.height; ++y) {
     const float* up = blurred.ptr<float>(y) + 1;
@@ -107,8 +126,8 @@ Gradients ComputeGradients(const cv::Mat& gray, const cv::Rect& box, double sigm
       dy[x] = up[x] - down[x];
     }
     float* ori = g.orientation.ptr<float>(y);
-    cv::hal::fastAtan2(dy.data(), dx.data(), ori, box.width, true);
-    cv::hal::magnitude32f(dx.data(), dy.data(), g.magnitude.ptr<float>(y), box.width);
+    cv::hal::fastAtan2(dy, dx, ori, box.width, true);
+    cv::hal::magnitude32f(dx, dy, g.magnitude.ptr<float>(y), box.width);
     for (int x = 0; x < box.width; ++x) ori[x] *= to_bins;
   }
   return g;
@@ -147,7 +166,7 @@ void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp,
   const float angle_bins = angle * (kBins / 360.f);
   const int radius = w.radius, side = 2 * radius + 1;
 
-  alignas(32) float hist[kHistLength] = {};
+  alignas(32) float hist[kCopies * kHistLength] = {};
   // Sample rows and columns: the window, inside the image's interior.
   const int i_lo = std::max(-radius, 1 - pt.y), i_hi = std::min(radius, image.height - 2 - pt.y);
   const int j_lo = std::max(-radius, 1 - pt.x), j_hi = std::min(radius, image.width - 2 - pt.x);
@@ -164,38 +183,58 @@ void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp,
     if (jmin > jmax) continue;
 
     const int gy = pt.y + i - g.box.y, gx = pt.x - g.box.x;
-    const float* mag = g.magnitude.ptr<float>(gy) + gx;
-    const float* ori = g.orientation.ptr<float>(gy) + gx;
-    const float* weight = w.weight.data() + static_cast<size_t>(i + radius) * side + radius;
-    for (int j = jmin; j <= jmax; ++j) {
-      // Histogram coordinates, shifted by one for the padding: in (0, kCells + 1).
-      const float rbin = (j * sin_t + i_cos) + (kCells / 2 + 0.5f);
-      const float cbin = (j * cos_t - i_sin) + (kCells / 2 + 0.5f);
-      const float obin = ori[j] - angle_bins + kBins;  // In (0, 2 kBins].
-      const int r0 = std::min(static_cast<int>(rbin), kCells);
-      const int c0 = std::min(static_cast<int>(cbin), kCells);
-      const int o0 = static_cast<int>(obin);
-      const float fr = rbin - r0, fc = cbin - c0, fo = obin - o0;
-      const float m = mag[j] * weight[j];
-      const float v_r1 = m * fr, v_r0 = m - v_r1;
-      const float v_rc11 = v_r1 * fc, v_rc10 = v_r1 - v_rc11;
-      const float v_rc01 = v_r0 * fc, v_rc00 = v_r0 - v_rc01;
-      const float v_rco111 = v_rc11 * fo, v_rco110 = v_rc11 - v_rco111;
-      const float v_rco101 = v_rc10 * fo, v_rco100 = v_rc10 - v_rco101;
-      const float v_rco011 = v_rc01 * fo, v_rco010 = v_rc01 - v_rco011;
-      const float v_rco001 = v_rc00 * fo, v_rco000 = v_rc00 - v_rco001;
-      float* h = hist + r0 * kRowStride + c0 * kCellStride + (o0 & (kBins - 1));
-      h[0] += v_rco000;
-      h[1] += v_rco001;
-      h[kCellStride] += v_rco010;
-      h[kCellStride + 1] += v_rco011;
-      h[kRowStride] += v_rco100;
-      h[kRowStride + 1] += v_rco101;
-      h[kRowStride + kCellStride] += v_rco110;
-      h[kRowStride + kCellStride + 1] += v_rco111;
+    const float* __restrict mag = g.magnitude.ptr<float>(gy) + gx;
+    const float* __restrict ori = g.orientation.ptr<float>(gy) + gx;
+    const float* __restrict weight =
+        w.weight.data() + static_cast<size_t>(i + radius) * side + radius;
+    // Chunks of samples: the weights in vectorisable loops, then the scatter into the histogram.
+    for (int j0 = jmin; j0 <= jmax; j0 += kChunk) {
+      const int count = std::min(kChunk, jmax - j0 + 1);
+      alignas(32) int index[kChunk];
+      alignas(32) float v[8][kChunk];
+      for (int t = 0; t < count; ++t) {
+        const int j = j0 + t;
+        // Histogram coordinates, shifted by one for the padding: in [0, kCells + 1].
+        const float rbin = (j * sin_t + i_cos) + (kCells / 2 + 0.5f);
+        const float cbin = (j * cos_t - i_sin) + (kCells / 2 + 0.5f);
+        const float obin = ori[j] - angle_bins + kBins;  // In (0, 2 kBins].
+        const int r0 = std::min(static_cast<int>(rbin), kCells);
+        const int c0 = std::min(static_cast<int>(cbin), kCells);
+        const int o0 = static_cast<int>(obin);
+        const float fr = rbin - r0, fc = cbin - c0, fo = obin - o0;
+        const float m = mag[j] * weight[j];
+        const float v_r1 = m * fr, v_r0 = m - v_r1;
+        const float v_rc11 = v_r1 * fc, v_rc10 = v_r1 - v_rc11;
+        const float v_rc01 = v_r0 * fc, v_rc00 = v_r0 - v_rc01;
+        v[7][t] = v_rc11 * fo;
+        v[6][t] = v_rc11 - v[7][t];
+        v[5][t] = v_rc10 * fo;
+        v[4][t] = v_rc10 - v[5][t];
+        v[3][t] = v_rc01 * fo;
+        v[2][t] = v_rc01 - v[3][t];
+        v[1][t] = v_rc00 * fo;
+        v[0][t] = v_rc00 - v[1][t];
+        index[t] = r0 * kRowStride + c0 * kCellStride + (o0 & (kBins - 1));
+      }
+      // Neighbouring samples mostly hit the same bins: consecutive samples go to different
+      // copies of the histogram so that the additions do not wait for one another.
+      for (int t = 0; t < count; ++t) {
+        float* h = hist + (t & (kCopies - 1)) * kHistLength + index[t];
+        h[0] += v[0][t];
+        h[1] += v[1][t];
+        h[kCellStride] += v[2][t];
+        h[kCellStride + 1] += v[3][t];
+        h[kRowStride] += v[4][t];
+        h[kRowStride + 1] += v[5][t];
+        h[kRowStride + kCellStride] += v[6][t];
+        h[kRowStride + kCellStride + 1] += v[7][t];
+      }
     }
   }
 
+  for (int c = 1; c < kCopies; ++c) {
+    for (int k = 0; k < kHistLength; ++k) hist[k] += hist[c * kHistLength + k];
+  }
   // Orientation bins are circular: fold the margin bin back; drop the spatial margin.
   float raw[kCells * kCells * kBins];
   for (int r = 0; r < kCells; ++r) {
@@ -273,7 +312,8 @@ void SiftFastDescriptor::detectAndCompute(cv::InputArray image_in, cv::InputArra
     out.setTo(0);
     return;
   }
-  const Gradients g = ComputeGradients(gray, box, options_.sigma);
+  thread_local Scratch scratch;
+  const Gradients g = ComputeGradients(gray, box, options_.sigma, &scratch);
 
   // Keypoints grouped by size, one weight table per group (a single-scale detector: one group).
   std::vector<int> order(keypoints.size());
