@@ -21,8 +21,11 @@ constexpr int kRowStride = (kCells + 2) * (kBins + 2);  // Padded histogram: one
 constexpr int kCellStride = kBins + 2;
 constexpr int kHistLength = (kCells + 2) * kRowStride;
 constexpr int kChunk = 64;
-constexpr int kCopies = 4;  // Copies of the histogram accumulated in turn (a power of two).  //
-                            // Samples whose weights are computed before they are accumulated.
+constexpr int kCopies = 4;
+constexpr int kAccBins = kBins + 1;  // Orientation bins of a quad accumulator (bin 8 = bin 0).
+constexpr int kAccLength = (kCells + 1) * (kCells + 1) * kAccBins *
+                           4;  // Copies of the histogram accumulated in turn (a power of two).  //
+                               // Samples whose weights are computed before they are accumulated.
 
 // Sample window of one keypoint size: cell width, radius and the Gaussian weight per offset.
 struct Window {
@@ -140,16 +143,19 @@ inline bool InWindow(int j, float cos_t, float sin_t, float i_sin, float i_cos) 
   return rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells;
 }
 
-// Interval of j (a * j in (lo, hi)), widened by one for rounding; all of [jmin, jmax] when a = 0.
-void Slab(double a, double lo, double hi, int* jmin, int* jmax) {
-  if (std::abs(a) < 1e-9) {
+// Narrows [jmin, jmax] to the j with a * j in (lo, hi), widened by one for rounding; `inverse`
+// is 1 / a (0 when a is 0: then every j or none).
+void Slab(float inverse, float lo, float hi, int* jmin, int* jmax) {
+  if (inverse == 0) {
     if (!(lo < 0 && hi > 0)) *jmax = *jmin - 1;
     return;
   }
-  double u = lo / a, v = hi / a;
+  float u = lo * inverse, v = hi * inverse;
   if (u > v) std::swap(u, v);
-  *jmin = static_cast<int>(std::max<double>(*jmin, std::floor(u) - 1));
-  *jmax = static_cast<int>(std::min<double>(*jmax, std::ceil(v) + 1));
+  u = std::max(u, static_cast<float>(*jmin));
+  v = std::min(v, static_cast<float>(*jmax));
+  *jmin = std::max(*jmin, cvFloor(u) - 1);
+  *jmax = std::min(*jmax, cvCeil(v) + 1);
 }
 
 void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp, const Window& w,
@@ -166,18 +172,21 @@ void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp,
   const float angle_bins = angle * (kBins / 360.f);
   const int radius = w.radius, side = 2 * radius + 1;
 
-  alignas(32) float hist[kCopies * kHistLength] = {};
+  // Accumulator per quad of neighbouring cells (the 2 x 2 cells a sample is interpolated into):
+  // acc[quad][bin][k], k the cell of the quad; four copies used in turn so that neighbouring
+  // samples, which mostly hit the same bins, do not wait for one another's additions.
+  alignas(32) float acc[kCopies * kAccLength] = {};
   // Sample rows and columns: the window, inside the image's interior.
   const int i_lo = std::max(-radius, 1 - pt.y), i_hi = std::min(radius, image.height - 2 - pt.y);
   const int j_lo = std::max(-radius, 1 - pt.x), j_hi = std::min(radius, image.width - 2 - pt.x);
-  const double half = kCells / 2.0 + 0.5;  // |rotated offset| < 2.5 cells.
+  const float half = kCells / 2.f + 0.5f;  // |rotated offset| < 2.5 cells.
+  const float inv_sin = std::abs(sin_t) > 1e-9f ? 1.f / sin_t : 0.f;
+  const float inv_cos = std::abs(cos_t) > 1e-9f ? 1.f / cos_t : 0.f;
   for (int i = i_lo; i <= i_hi; ++i) {
     const float i_sin = i * sin_t, i_cos = i * cos_t;
     int jmin = j_lo, jmax = j_hi;
-    Slab(sin_t, -half - i_cos, half - i_cos, &jmin, &jmax);
-    Slab(cos_t, -half + i_sin, half + i_sin, &jmin, &jmax);
-    jmin = std::max(jmin, j_lo);
-    jmax = std::min(jmax, j_hi);
+    Slab(inv_sin, -half - i_cos, half - i_cos, &jmin, &jmax);
+    Slab(inv_cos, -half + i_sin, half + i_sin, &jmin, &jmax);
     while (jmin <= jmax && !InWindow(jmin, cos_t, sin_t, i_sin, i_cos)) ++jmin;
     while (jmin <= jmax && !InWindow(jmax, cos_t, sin_t, i_sin, i_cos)) --jmax;
     if (jmin > jmax) continue;
@@ -187,11 +196,12 @@ void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp,
     const float* __restrict ori = g.orientation.ptr<float>(gy) + gx;
     const float* __restrict weight =
         w.weight.data() + static_cast<size_t>(i + radius) * side + radius;
-    // Chunks of samples: the weights in vectorisable loops, then the scatter into the histogram.
+    // Chunks of samples: the weights in vectorisable loops, then the accumulation.
     for (int j0 = jmin; j0 <= jmax; j0 += kChunk) {
       const int count = std::min(kChunk, jmax - j0 + 1);
       alignas(32) int index[kChunk];
-      alignas(32) float v[8][kChunk];
+      alignas(32) float cell_weight[kChunk][4];  // Magnitude x weight x bilinear, per quad cell.
+      alignas(32) float upper[kChunk];           // Share of the upper orientation bin.
       for (int t = 0; t < count; ++t) {
         const int j = j0 + t;
         // Histogram coordinates, shifted by one for the padding: in [0, kCells + 1].
@@ -201,39 +211,49 @@ void Describe(const Gradients& g, const cv::Size& image, const cv::KeyPoint& kp,
         const int r0 = std::min(static_cast<int>(rbin), kCells);
         const int c0 = std::min(static_cast<int>(cbin), kCells);
         const int o0 = static_cast<int>(obin);
-        const float fr = rbin - r0, fc = cbin - c0, fo = obin - o0;
+        const float fr = rbin - r0, fc = cbin - c0;
         const float m = mag[j] * weight[j];
         const float v_r1 = m * fr, v_r0 = m - v_r1;
-        const float v_rc11 = v_r1 * fc, v_rc10 = v_r1 - v_rc11;
-        const float v_rc01 = v_r0 * fc, v_rc00 = v_r0 - v_rc01;
-        v[7][t] = v_rc11 * fo;
-        v[6][t] = v_rc11 - v[7][t];
-        v[5][t] = v_rc10 * fo;
-        v[4][t] = v_rc10 - v[5][t];
-        v[3][t] = v_rc01 * fo;
-        v[2][t] = v_rc01 - v[3][t];
-        v[1][t] = v_rc00 * fo;
-        v[0][t] = v_rc00 - v[1][t];
-        index[t] = r0 * kRowStride + c0 * kCellStride + (o0 & (kBins - 1));
+        cell_weight[t][3] = v_r1 * fc;
+        cell_weight[t][2] = v_r1 - cell_weight[t][3];
+        cell_weight[t][1] = v_r0 * fc;
+        cell_weight[t][0] = v_r0 - cell_weight[t][1];
+        upper[t] = obin - o0;
+        index[t] = ((r0 * (kCells + 1) + c0) * kAccBins + (o0 & (kBins - 1))) * 4;
       }
-      // Neighbouring samples mostly hit the same bins: consecutive samples go to different
-      // copies of the histogram so that the additions do not wait for one another.
-      for (int t = 0; t < count; ++t) {
-        float* h = hist + (t & (kCopies - 1)) * kHistLength + index[t];
-        h[0] += v[0][t];
-        h[1] += v[1][t];
-        h[kCellStride] += v[2][t];
-        h[kCellStride + 1] += v[3][t];
-        h[kRowStride] += v[4][t];
-        h[kRowStride + 1] += v[5][t];
-        h[kRowStride + kCellStride] += v[6][t];
-        h[kRowStride + kCellStride + 1] += v[7][t];
+      // Sample t goes to copy t % kCopies.
+      const auto add = [&](float* a, int t) {
+        const float fo = upper[t];
+        for (int k = 0; k < 4; ++k) {
+          const float hi = cell_weight[t][k] * fo;
+          a[k] += cell_weight[t][k] - hi;
+          a[4 + k] += hi;
+        }
+      };
+      int t = 0;
+      for (; t + kCopies <= count; t += kCopies) {
+        for (int c = 0; c < kCopies; ++c) add(acc + c * kAccLength + index[t + c], t + c);
       }
+      for (int c = 0; t < count; ++t, ++c) add(acc + c * kAccLength + index[t], t);
     }
   }
 
   for (int c = 1; c < kCopies; ++c) {
-    for (int k = 0; k < kHistLength; ++k) hist[k] += hist[c * kHistLength + k];
+    for (int k = 0; k < kAccLength; ++k) acc[k] += acc[c * kAccLength + k];
+  }
+  // Spread the quads onto the padded histogram.
+  float hist[kHistLength] = {};
+  for (int r = 0; r <= kCells; ++r) {
+    for (int c = 0; c <= kCells; ++c) {
+      const float* a = acc + (r * (kCells + 1) + c) * kAccBins * 4;
+      float* h = hist + r * kRowStride + c * kCellStride;
+      for (int o = 0; o < kAccBins; ++o) {
+        h[o] += a[o * 4];
+        h[kCellStride + o] += a[o * 4 + 1];
+        h[kRowStride + o] += a[o * 4 + 2];
+        h[kRowStride + kCellStride + o] += a[o * 4 + 3];
+      }
+    }
   }
   // Orientation bins are circular: fold the margin bin back; drop the spatial margin.
   float raw[kCells * kCells * kBins];
@@ -318,8 +338,14 @@ void SiftFastDescriptor::detectAndCompute(cv::InputArray image_in, cv::InputArra
   // Keypoints grouped by size, one weight table per group (a single-scale detector: one group).
   std::vector<int> order(keypoints.size());
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return keypoints[a].size < keypoints[b].size; });
+  // By size, then in bands of 32 rows from left to right: neighbouring windows overlap and are
+  // still in the cache.
+  const auto band = [&](int k) { return cvRound(keypoints[k].pt.y) >> 5; };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    if (keypoints[a].size != keypoints[b].size) return keypoints[a].size < keypoints[b].size;
+    if (band(a) != band(b)) return band(a) < band(b);
+    return keypoints[a].pt.x < keypoints[b].pt.x;
+  });
   for (size_t begin = 0; begin < order.size();) {
     size_t end = begin + 1;
     while (end < order.size() && keypoints[order[end]].size == keypoints[order[begin]].size) ++end;
