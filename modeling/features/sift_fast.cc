@@ -20,12 +20,10 @@ constexpr float kOutputScale = 512.f;                   // Unit vector to intege
 constexpr int kRowStride = (kCells + 2) * (kBins + 2);  // Padded histogram: one cell/bin margin.
 constexpr int kCellStride = kBins + 2;
 constexpr int kHistLength = (kCells + 2) * kRowStride;
-constexpr int kChunk = 64;
-constexpr int kCopies = 4;
+constexpr int kChunk = 64;  // Samples whose weights are computed before they are accumulated.
+constexpr int kCopies = 4;  // Copies of the accumulator used in turn (a power of two).
 constexpr int kAccBins = kBins + 1;  // Orientation bins of a quad accumulator (bin 8 = bin 0).
-constexpr int kAccLength = (kCells + 1) * (kCells + 1) * kAccBins *
-                           4;  // Copies of the histogram accumulated in turn (a power of two).  //
-                               // Samples whose weights are computed before they are accumulated.
+constexpr int kAccLength = (kCells + 1) * (kCells + 1) * kAccBins * 4;
 
 // Sample window of one keypoint size: cell width, radius and the Gaussian weight per offset.
 struct Window {

@@ -37,9 +37,16 @@
 // of a single-scale image: FeatureExtractor sets it), otherwise compute throws Error, because
 // cv::SIFT would describe them in another pyramid level.
 //
-// What differs from cv::SIFT::compute is only the order of floating-point operations, so a few
-// elements may round to a neighbouring integer: sift_fast_test measures the cosine similarity to
-// OpenCV's descriptors on a photograph and the matching score of both.
+// What differs from cv::SIFT::compute is only the order (and, for the weight table, the
+// precision) of the floating-point operations, so a few elements may round to a neighbouring
+// integer: sift_fast_test measures the cosine similarity to OpenCV's descriptors on photographs
+// (mean 0.99999999, 99.998% identical elements) and the matching score of both.
+//
+// Speed: per sample, one table weight, a rotation and the trilinear accumulation, in vectorised
+// chunks (`aerograsp bench features CAPTURE --sift-descriptor` compares it with OpenCV's).
+// compute() is thread-safe; each thread keeps its image buffers (three float planes of the
+// bounding box, about 11 MB at 1280x720) from one call to the next, which saves the page faults
+// of fresh allocations on every frame.
 #pragma once
 
 #include <string>
