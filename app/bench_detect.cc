@@ -98,32 +98,47 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
     DetectorOptions o = s.detector;
     o.moving_window = window;
     Detector detector(models, capture->calibration(), o, s.stereo);
-    Row row;
+    // With the window, also the frames that were searched in a window (the object tracked from
+    // the frame before): the steady state while the drone closes in.
+    Row row, tracked;
     row.mode = window ? "moving window" : "full frame";
+    tracked.mode = "moving window, tracked frames only";
+    auto add = [](Row* to, const FrameDetections& fd, double cpu) {
+      to->cpu += cpu;
+      to->rectify += fd.rectify_ms;
+      to->total += fd.total_ms;
+      for (const Detection& d : fd.detections) {
+        to->features += d.time.features_ms;
+        to->stereo += d.time.stereo_ms;
+        to->matching += d.time.matching_ms;
+        to->pnp += d.time.pnp_ms;
+        to->found += d.found;
+      }
+      ++to->frames;
+    };
+    const int full_area = rect.width * rect.height;
     for (int r = 0; r < s.repeats; ++r) {
       detector.Reset();
       for (const StereoFrame& f : frames) {
         CheckCancelled(context.progress());
         const double cpu_start = ProcessCpuMs();
         const FrameDetections fd = detector.Process(f);
-        row.cpu += ProcessCpuMs() - cpu_start;
-        row.rectify += fd.rectify_ms;
-        row.total += fd.total_ms;
-        for (const Detection& d : fd.detections) {
-          row.features += d.time.features_ms;
-          row.stereo += d.time.stereo_ms;
-          row.matching += d.time.matching_ms;
-          row.pnp += d.time.pnp_ms;
-          row.found += d.found;
-        }
-        ++row.frames;
+        const double cpu = ProcessCpuMs() - cpu_start;
+        add(&row, fd, cpu);
+        bool windowed = window;
+        for (const Detection& d : fd.detections) windowed &= d.window.area() < full_area;
+        if (windowed) add(&tracked, fd, cpu);
       }
     }
-    for (double* v :
-         {&row.rectify, &row.features, &row.stereo, &row.matching, &row.pnp, &row.total, &row.cpu}) {
-      *v /= row.frames;
+    for (Row* to : {&row, &tracked}) {
+      if (to->frames == 0) continue;
+      for (double* v : {&to->rectify, &to->features, &to->stereo, &to->matching, &to->pnp,
+                        &to->total, &to->cpu}) {
+        *v /= to->frames;
+      }
     }
     rows.push_back(row);
+    if (tracked.frames > 0) rows.push_back(tracked);
   }
 
   std::ostringstream t;

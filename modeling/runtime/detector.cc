@@ -746,9 +746,17 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
     if (s.hamming_words > 0) {
       const cv::Mat& q = f.descriptors.isContinuous() ? f.descriptors : f.descriptors.clone();
       std::vector<HammingMatch> matches(static_cast<size_t>(q.rows));
-      MatchHamming(q.ptr<uint64_t>(0), q.rows, s.hamming_model.ptr<uint64_t>(0),
-                   s.hamming_model.rows, s.hamming_words, model.descriptor_point.data(),
-                   matches.data());
+      // The queries in two halves on two workers.
+      cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& parts) {
+        for (int part = parts.start; part < parts.end; ++part) {
+          const int begin = q.rows * part / 2, end = q.rows * (part + 1) / 2;
+          if (end > begin) {
+            MatchHamming(q.ptr<uint64_t>(begin), end - begin, s.hamming_model.ptr<uint64_t>(0),
+                         s.hamming_model.rows, s.hamming_words, model.descriptor_point.data(),
+                         matches.data() + begin);
+          }
+        }
+      }, 2);
       for (int i = 0; i < q.rows; ++i) {
         const HammingMatch& h = matches[static_cast<size_t>(i)];
         if (h.row < 0) continue;

@@ -185,9 +185,19 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
   const int nl = static_cast<int>(left_kp.size()), nr = static_cast<int>(right_kp.size());
   std::vector<int> best_r(nl, -1);
   std::vector<double> best_r_dist(nl, 0);
-  std::vector<int> best_l_for_r(nr, -1);
-  std::vector<double> best_l_dist(nr, std::numeric_limits<double>::max());
-  for (int l = 0; l < nl; ++l) {
+  // The left keypoints in two halves on two workers, each with its own best left match per right
+  // keypoint; merged so that ties go to the lower left index, as one loop would.
+  constexpr int kParts = 2;
+  std::vector<int> part_best_l[kParts];
+  std::vector<double> part_best_dist[kParts];
+  cv::parallel_for_(cv::Range(0, kParts), [&](const cv::Range& parts) {
+    for (int part = parts.start; part < parts.end; ++part) {
+      std::vector<int>& best_l_for_r = part_best_l[part];
+      std::vector<double>& best_l_dist = part_best_dist[part];
+      best_l_for_r.assign(nr, -1);
+      best_l_dist.assign(nr, std::numeric_limits<double>::max());
+      const int l_begin = nl * part / kParts, l_end = nl * (part + 1) / kParts;
+  for (int l = l_begin; l < l_end; ++l) {
     const cv::Point2f& p = left_kp[l].pt;
     auto lo = std::lower_bound(ys.begin(), ys.end(), p.y - o.max_row_diff_px);
     auto hi = std::upper_bound(ys.begin(), ys.end(), p.y + o.max_row_diff_px);
@@ -214,6 +224,17 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
     if (d2 < std::numeric_limits<double>::max() && d1 > o.ratio * d2) continue;
     best_r[l] = r1;
     best_r_dist[l] = d1;
+  }
+    }
+  }, kParts);
+  std::vector<int> best_l_for_r = std::move(part_best_l[0]);
+  for (int part = 1; part < kParts; ++part) {
+    for (int r = 0; r < nr; ++r) {
+      if (part_best_dist[part][r] < part_best_dist[0][r]) {
+        part_best_dist[0][r] = part_best_dist[part][r];
+        best_l_for_r[r] = part_best_l[part][r];
+      }
+    }
   }
 
   const double sum_fb = fb;

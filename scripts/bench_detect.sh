@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Benchmark of the online detector (issue goals: ORB at 640x480 and FAST+SIFT at 1280x720, whole
+# frame and with the moving window, against the floor of extracting the features alone), printed
+# as the Markdown tables of `aerograsp bench detect`.
+#
+# For each case: render a `model` orbit and build its model with that feature type, render an
+# `approach` capture (the drone closing in from 1.0 to 0.3 m) at the same size, and time the
+# detector over it. Captures and models are kept in WORKDIR and reused by later runs.
+#
+# Usage: scripts/bench_detect.sh [WORKDIR]   (env: AEROGRASP_BIN, REPEATS)
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+BIN="${AEROGRASP_BIN:-$ROOT/build/bin/aerograsp}"
+REPEATS="${REPEATS:-3}"
+WORK="${1:-$(mktemp -d /tmp/aerograsp-bench-detect-XXXXXX)}"
+mkdir -p "$WORK"
+[[ -x "$BIN" ]] || { echo "error: $BIN not built (set AEROGRASP_BIN)" >&2; exit 1; }
+
+# NAME SIZE FEATURES
+run_case() {
+  local name="$1" size="$2" features="$3"
+  local dir="$WORK/$name"
+  mkdir -p "$dir"
+  if [[ ! -f "$dir/orbit/gt.json" ]]; then
+    echo "$name: rendering the modeling orbit ($size)" >&2
+    "$BIN" --quiet synth --kind model --frames 36 --size "$size" --force "$dir/orbit"
+  fi
+  if [[ ! -f "$dir/model.agm" ]]; then
+    echo "$name: building the $features model" >&2
+    "$BIN" --quiet build "$dir/orbit" -o "$dir/model.agm" --features.type "$features"
+  fi
+  if [[ ! -f "$dir/approach/gt.json" ]]; then
+    echo "$name: rendering the approach capture ($size)" >&2
+    "$BIN" --quiet synth --kind approach --frames 30 --size "$size" --seed 4 --force "$dir/approach"
+  fi
+  echo "$name: timing the detector" >&2
+  "$BIN" bench detect "$dir/model.agm" "$dir/approach" --repeats "$REPEATS"
+}
+
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
+run_case orb-640x480 640x480 orb+orb
+run_case fast-sift-1280x720 1280x720 fast+sift
