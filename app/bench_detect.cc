@@ -68,6 +68,16 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   // Both as the pipeline extracts them (the two images at once, ExtractBoth) and one after the
   // other on one core.
   double floor_ms = 0, serial_floor_ms = 0, floor_cpu_ms = 0;
+  {
+    // One untimed extraction first: buffers, thread pool and caches warm, as in the rows below.
+    cv::Mat gray = frames[0].left, left_rect, right_rect;
+    if (gray.channels() == 3) cv::cvtColor(frames[0].left, gray, cv::COLOR_BGR2GRAY);
+    rect.Rectify(gray, gray, &left_rect, &right_rect);
+    std::vector<cv::KeyPoint> kp, kp_right;
+    cv::Mat desc, desc_right;
+    ExtractBoth(extractor, left_rect, cv::Rect(), right_rect, cv::Rect(), &kp, &desc, &kp_right,
+                &desc_right);
+  }
   for (int r = 0; r < s.repeats; ++r) {
     for (const StereoFrame& f : frames) {
       cv::Mat lg, rg, lr, rr;

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Benchmark of the online detector (issue goals: ORB at 640x480 and FAST+SIFT at 1280x720, whole
-# frame and with the moving window, against the floor of extracting the features alone), printed
-# as the Markdown tables of `aerograsp bench detect`.
+# Benchmark of the online detector: ORB and FAST+SIFT at 640x480 and 1280x720, whole frame and
+# with the moving window, against the floor of extracting the features alone, printed as the
+# Markdown tables of `aerograsp bench detect`.
 #
 # For each case: render a `model` orbit and build its model with that feature type, render an
 # `approach` capture (the drone closing in from 1.0 to 0.3 m) at the same size, and time the
@@ -16,14 +16,14 @@ WORK="${1:-$(mktemp -d /tmp/aerograsp-bench-detect-XXXXXX)}"
 mkdir -p "$WORK"
 [[ -x "$BIN" ]] || { echo "error: $BIN not built (set AEROGRASP_BIN)" >&2; exit 1; }
 
-# NAME SIZE FEATURES
+# NAME SIZE FEATURES [ORBIT_SIZE]: the model is built from an orbit of ORBIT_SIZE (default SIZE).
 run_case() {
-  local name="$1" size="$2" features="$3"
+  local name="$1" size="$2" features="$3" orbit_size="${4:-$2}"
   local dir="$WORK/$name"
   mkdir -p "$dir"
   if [[ ! -f "$dir/orbit/gt.json" ]]; then
-    echo "$name: rendering the modeling orbit ($size)" >&2
-    "$BIN" --quiet synth --kind model --frames 36 --size "$size" --force "$dir/orbit"
+    echo "$name: rendering the modeling orbit ($orbit_size)" >&2
+    "$BIN" --quiet synth --kind model --frames 36 --size "$orbit_size" --force "$dir/orbit"
   fi
   if [[ ! -f "$dir/model.agm" ]]; then
     echo "$name: building the $features model" >&2
@@ -39,4 +39,8 @@ run_case() {
 
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
 run_case orb-640x480 640x480 orb+orb
+run_case orb-1280x720 1280x720 orb+orb
+# FAST is single-scale: at 640x480 the orbit holds too few FAST corners on the box for tracks of
+# three frames, so that model comes from a 1280x720 orbit.
+run_case fast-sift-640x480 640x480 fast+sift 1280x720
 run_case fast-sift-1280x720 1280x720 fast+sift

@@ -151,9 +151,11 @@ void ExpectAccuracy(const Summary& s, const std::string& what) {
       what.c_str(), s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found,
       s.absent, Median(s.centre_mm), max_centre, Median(s.rotation_deg), max_rot);
   EXPECT_GE(s.unoccluded_found, 0.98 * s.unoccluded) << what;
-  // Goal: 90 % of the occluded frames. Not met yet: the misses are 0.7-1.0 m away with 30-40 %
-  // hidden, where ORB finds only a handful of features on what is left (often a dark face);
-  // measured 17/19 (seed 11) and 16/19 (seed 5). The bound is what is reached.
+  // Goal: 90 % of the occluded frames. Not met: on this capture (seed 11) 17/19; on larger
+  // samples (96 frames, seeds 5 and 7, a model with 3 descriptors per point) 24/38 and 26/38.
+  // The misses are mostly 0.8-1.0 m away, where what the occluder leaves of the box is under
+  // 6000 pixels and most of the ratio-test matches are wrong (no consistent 3D-3D sample).
+  // This bound guards what is reached here.
   if (s.occluded > 0) {
     EXPECT_GE(s.occluded_found, 0.85 * s.occluded) << what;
   }
