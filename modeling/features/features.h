@@ -4,7 +4,9 @@
 // ("sift") means the same detector and descriptor. Both halves come from one factory table that is
 // open for more: OpenCV's FAST, ORB, SIFT, AKAZE, BRISK and GFTT detectors and ORB (rBRIEF), SIFT,
 // AKAZE and BRISK descriptors are registered here; the project's own BRIEF, SURF and DAISY register
-// through `RegisterDetector` / `RegisterDescriptor`.
+// through `RegisterDetector` / `RegisterDescriptor`. The "sift" descriptor is OpenCV's with the
+// SIFT detector and the project's single-scale SIFT descriptor (sift_fast.h, the same
+// descriptors, several times cheaper) with every other detector.
 //
 // `FeatureExtractor::Extract` detects inside an optional region of interest, keeps at most
 // `max_features` keypoints with a spatially even selection (strongest per grid cell first), fills
