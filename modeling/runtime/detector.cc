@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -96,7 +97,8 @@ constexpr double kHuberPx = 1.0;
 // Gauss-Newton with Huber weights on the reprojection errors in both rectified images; the pose
 // update is left-multiplied (cam_from_object <- exp(delta) * cam_from_object).
 void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& use,
-                const StereoPinhole& cam, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+                const StereoPinhole& cam, Eigen::Matrix3d* R, Eigen::Vector3d* t,
+                Eigen::Matrix<double, 6, 6>* information = nullptr) {
   for (int iteration = 0; iteration < 10; ++iteration) {
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
@@ -121,6 +123,7 @@ void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& us
         g += c[i].weight * w * J.transpose() * r;
       }
     }
+    if (information) *information = H;
     const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
     if (!delta.allFinite()) return;
     const Eigen::Vector3d w = delta.tail<3>();
@@ -952,7 +955,24 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
       }
     }
   }
-  if (options.refine && verified) RefinePose(corr, use, pinhole, &R, &t);
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+  if (options.refine && verified) RefinePose(corr, use, pinhole, &R, &t, &information);
+  {
+    // 1-sigma pose uncertainty for 0.5 px of keypoint noise: the largest axis of the rotation
+    // and translation blocks of the inverse information.
+    // The origin moves by delta_t + w x t under the update, hence J = [I, -[t]x].
+    const Eigen::Matrix<double, 6, 6> cov = 0.25 * information.inverse();
+    if (information.any() && cov.allFinite()) {
+      Eigen::Matrix<double, 3, 6> J;
+      J.leftCols<3>().setIdentity();
+      J.rightCols<3>() = -Skew(t);
+      const Eigen::Matrix3d origin_cov = J * cov * J.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> origin(origin_cov);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot(cov.bottomRightCorner<3, 3>());
+      det.translation_std_m = std::sqrt(std::max(0.0, origin.eigenvalues().maxCoeff()));
+      det.rotation_std_deg = std::sqrt(std::max(0.0, rot.eigenvalues().maxCoeff())) * 180 / M_PI;
+    }
+  }
   det.inliers = static_cast<int>(use.size());
   double error_sum = 0;
   for (int i : use) {
@@ -1143,6 +1163,10 @@ nlohmann::json DetectionToJson(const Detection& d, const std::string& frame) {
   j["stereo_features"] = d.stereo_features;
   j["T_camera_object"] = d.found ? MatrixToJson(d.camera_from_object) : nlohmann::json();
   j["reprojection_error_px"] = d.reprojection_error_px;
+  if (d.found) {
+    j["rotation_std_deg"] = d.rotation_std_deg;
+    j["translation_std_m"] = d.translation_std_m;
+  }
   j["window"] = {d.window.x, d.window.y, d.window.width, d.window.height};
   j["time_ms"] = {{"features", d.time.features_ms},
                   {"stereo", d.time.stereo_ms},

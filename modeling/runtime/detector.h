@@ -151,6 +151,10 @@ struct Detection {
   int ransac_inliers = 0;            // PnP RANSAC inliers (reprojection only).
   int inliers = 0;                   // Final inliers (reprojection in both images + 3D agreement).
   double reprojection_error_px = 0;  // Mean left-image reprojection error of the final inliers.
+  // 1-sigma uncertainty of the pose (largest axis) for 0.5 px keypoint noise, from the final
+  // refinement: rotation in degrees and the object origin's position in metres.
+  double rotation_std_deg = 0;
+  double translation_std_m = 0;
   // Poses (valid when found): the unrectified left camera and the rectified left camera.
   Eigen::Matrix4d camera_from_object = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d left_rect_from_object = Eigen::Matrix4d::Identity();
@@ -205,7 +209,8 @@ class Detector {
 // Row-major nested list [[r00, r01, r02, t0], ...] of a 4x4 transform.
 nlohmann::json MatrixToJson(const Eigen::Matrix4d& m);
 // One line of `aerograsp detect --output`: frame, model, found, inliers, T_camera_object (null
-// when not found), reprojection_error_px, window [x, y, w, h], time_ms, grasps (T_camera_grasp,
+// when not found), reprojection_error_px, rotation_std_deg and translation_std_m (when found),
+// window [x, y, w, h], time_ms, grasps (T_camera_grasp,
 // T_arm_grasp, joints_deg, reachable, reason).
 nlohmann::json DetectionToJson(const Detection& detection, const std::string& frame);
 

@@ -185,6 +185,20 @@ TEST(Detector, RandomCaptureOrbAccuracy) {
   so.occluded_ratio = 0.4;
   const auto outcomes = RenderAndDetect(so, {model});
   ExpectAccuracy(Summarise(outcomes), "orb random 960x540");
+  // The reported pose uncertainty: finite, positive, and growing with the distance (fewer, less
+  // precise features on a smaller object).
+  std::vector<double> near_deg, far_deg;
+  for (const FrameOutcome& o : outcomes) {
+    if (!o.detection.found) continue;
+    EXPECT_GT(o.detection.rotation_std_deg, 0);
+    EXPECT_LT(o.detection.rotation_std_deg, 5);
+    EXPECT_GT(o.detection.translation_std_m, 0);
+    EXPECT_LT(o.detection.translation_std_m, 0.05);
+    (o.distance_m < 0.6 ? near_deg : far_deg).push_back(o.detection.rotation_std_deg);
+  }
+  std::printf("rotation std median: %.3f deg nearer than 0.6 m, %.3f deg farther\n",
+              Median(near_deg), Median(far_deg));
+  EXPECT_LT(Median(near_deg), Median(far_deg));
 }
 
 // Float descriptors (SIFT on FAST corners) through the same detector: the scene and model
