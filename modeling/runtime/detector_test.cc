@@ -154,8 +154,10 @@ void ExpectAccuracy(const Summary& s, const std::string& what) {
   // Goal: 90 % of the occluded frames. Not met: on this capture (seed 11) 17/19; on larger
   // samples (96 frames, seeds 5 and 7, a model with 3 descriptors per point) 24/38 and 26/38.
   // The misses are mostly 0.8-1.0 m away, where what the occluder leaves of the box is under
-  // 6000 pixels and most of the ratio-test matches are wrong (no consistent 3D-3D sample).
-  // This bound guards what is reached here.
+  // 6000 pixels and most of the ratio-test matches are wrong (no consistent 3D-3D sample): the
+  // occluder, nearer the rig, hides more of the box from the right camera, so few of the box's
+  // keypoints keep a stereo partner (README, "Online detection"). This bound guards what is
+  // reached here.
   if (s.occluded > 0) {
     EXPECT_GE(s.occluded_found, 0.85 * s.occluded) << what;
   }
