@@ -28,6 +28,23 @@ void RefineSubpixel(const cv::Mat& gray, std::vector<cv::Point2f>* pts) {
   }
 }
 
+// The stereo point of a rectified pair, in the rectified left camera frame.
+Eigen::Vector3d Triangulate(const cv::Point2f& pl, const cv::Point2f& pr,
+                            const RectifiedStereo& rect) {
+  const double z = rect.f * rect.baseline_m / (pl.x - pr.x);
+  const double y = 0.5 * (pl.y + pr.y);
+  return {(pl.x - rect.cx) * z / rect.f, (y - rect.cy) * z / rect.f, z};
+}
+
+// Whether a pair (moved by the sub-pixel refinement) still fits the row and disparity limits.
+bool WithinStereoLimits(const cv::Point2f& pl, const cv::Point2f& pr, const RectifiedStereo& rect,
+                        const StereoMatchOptions& o) {
+  const double fb = rect.f * rect.baseline_m;
+  const double disparity = pl.x - pr.x;
+  return std::abs(pl.y - pr.y) <= o.max_row_diff_px && disparity >= fb / o.max_depth_m &&
+         disparity <= fb / o.min_depth_m;
+}
+
 // Refines both pixels of every kept pair, drops pairs that now break the row or disparity limits
 // and triangulates the rest again.
 void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
@@ -38,23 +55,16 @@ void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const Rectif
       if (i == 1) RefineSubpixel(right, &f->right_px);
     }
   }, 2);
-  const double fb = rect.f * rect.baseline_m;
-  const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
   StereoFeatures kept;
   kept.num_left = f->num_left;
   kept.num_right = f->num_right;
   for (size_t i = 0; i < f->size_pairs(); ++i) {
     const cv::Point2f pl = f->left_px[i], pr = f->right_px[i];
-    const double disparity = pl.x - pr.x;
-    if (std::abs(pl.y - pr.y) > o.max_row_diff_px || disparity < d_min || disparity > d_max) {
-      continue;
-    }
-    const double z = fb / disparity;
-    const double y = 0.5 * (pl.y + pr.y);
+    if (!WithinStereoLimits(pl, pr, rect, o)) continue;
     kept.left_px.push_back(pl);
     kept.right_px.push_back(pr);
     kept.size.push_back(f->size[i]);
-    kept.point_in_cam.emplace_back((pl.x - rect.cx) * z / rect.f, (y - rect.cy) * z / rect.f, z);
+    kept.point_in_cam.push_back(Triangulate(pl, pr, rect));
     kept.descriptors.push_back(f->descriptors.row(static_cast<int>(i)));
     kept.right_descriptors.push_back(f->right_descriptors.row(static_cast<int>(i)));
   }
@@ -237,19 +247,15 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
     }
   }
 
-  const double sum_fb = fb;
   for (int l = 0; l < nl; ++l) {
     const int r = best_r[l];
     if (r < 0) continue;
     if (o.mutual && best_l_for_r[r] != l) continue;
     const cv::Point2f pl = left_kp[l].pt, pr = right_kp[r].pt;
-    const double disparity = pl.x - pr.x;
-    const double z = sum_fb / disparity;
-    const double y = 0.5 * (pl.y + pr.y);
     out.left_px.push_back(pl);
     out.right_px.push_back(pr);
     out.size.push_back(left_kp[l].size);
-    out.point_in_cam.emplace_back((pl.x - rect.cx) * z / rect.f, (y - rect.cy) * z / rect.f, z);
+    out.point_in_cam.push_back(Triangulate(pl, pr, rect));
     out.descriptors.push_back(left_desc.row(l));
     out.right_descriptors.push_back(right_desc.row(r));
   }
@@ -314,21 +320,12 @@ void RefineStereoPairs(const cv::Mat& left, const cv::Mat& right, const Rectifie
   if (pending.empty()) return;
   RefineSubpixel(left, &pl);
   RefineSubpixel(right, &pr);
-  const double fb = rect.f * rect.baseline_m;
-  const double d_min = fb / o.max_depth_m, d_max = fb / o.min_depth_m;
   for (size_t k = 0; k < pending.size(); ++k) {
-    const double disparity = pl[k].x - pr[k].x;
-    if (std::abs(pl[k].y - pr[k].y) > o.max_row_diff_px || disparity < d_min ||
-        disparity > d_max) {
-      continue;
-    }
+    if (!WithinStereoLimits(pl[k], pr[k], rect, o)) continue;
     const int i = pending[k];
-    const double z = fb / disparity;
-    const double y = 0.5 * (pl[k].y + pr[k].y);
     f->left_px[i] = pl[k];
     f->right_px[i] = pr[k];
-    f->point_in_cam[i] = Eigen::Vector3d((pl[k].x - rect.cx) * z / rect.f,
-                                         (y - rect.cy) * z / rect.f, z);
+    f->point_in_cam[i] = Triangulate(pl[k], pr[k], rect);
   }
 }
 
