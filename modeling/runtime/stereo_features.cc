@@ -28,6 +28,17 @@ void RefineSubpixel(const cv::Mat& gray, std::vector<cv::Point2f>* pts) {
   }
 }
 
+// Runs `a` and `b` on OpenCV's thread pool, one worker each, and returns when both are done.
+template <typename A, typename B>
+void InParallel(const A& a, const B& b) {
+  cv::parallel_for_(
+      cv::Range(0, 2),
+      [&](const cv::Range& range) {
+        for (int i = range.start; i < range.end; ++i) i == 0 ? a() : b();
+      },
+      2);
+}
+
 // The stereo point of a rectified pair, in the rectified left camera frame.
 Eigen::Vector3d Triangulate(const cv::Point2f& pl, const cv::Point2f& pr,
                             const RectifiedStereo& rect) {
@@ -49,12 +60,8 @@ bool WithinStereoLimits(const cv::Point2f& pl, const cv::Point2f& pr, const Rect
 // and triangulates the rest again.
 void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
                          const StereoMatchOptions& o, StereoFeatures* f) {
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      if (i == 0) RefineSubpixel(left, &f->left_px);
-      if (i == 1) RefineSubpixel(right, &f->right_px);
-    }
-  }, 2);
+  InParallel([&] { RefineSubpixel(left, &f->left_px); },
+             [&] { RefineSubpixel(right, &f->right_px); });
   StereoFeatures kept;
   kept.num_left = f->num_left;
   kept.num_right = f->num_right;
@@ -140,12 +147,8 @@ void ExtractBoth(const FeatureExtractor& extractor, const cv::Mat& left, const c
                  const cv::Mat& right, const cv::Rect& right_roi,
                  std::vector<cv::KeyPoint>* left_keypoints, cv::Mat* left_descriptors,
                  std::vector<cv::KeyPoint>* right_keypoints, cv::Mat* right_descriptors) {
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      if (i == 0) extractor.Extract(left, left_roi, left_keypoints, left_descriptors);
-      if (i == 1) extractor.Extract(right, right_roi, right_keypoints, right_descriptors);
-    }
-  }, 2);
+  InParallel([&] { extractor.Extract(left, left_roi, left_keypoints, left_descriptors); },
+             [&] { extractor.Extract(right, right_roi, right_keypoints, right_descriptors); });
 }
 
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type) {
@@ -200,43 +203,42 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
   constexpr int kParts = 2;
   std::vector<int> part_best_l[kParts];
   std::vector<double> part_best_dist[kParts];
-  cv::parallel_for_(cv::Range(0, kParts), [&](const cv::Range& parts) {
-    for (int part = parts.start; part < parts.end; ++part) {
-      std::vector<int>& best_l_for_r = part_best_l[part];
-      std::vector<double>& best_l_dist = part_best_dist[part];
-      best_l_for_r.assign(nr, -1);
-      best_l_dist.assign(nr, std::numeric_limits<double>::max());
-      const int l_begin = nl * part / kParts, l_end = nl * (part + 1) / kParts;
-  for (int l = l_begin; l < l_end; ++l) {
-    const cv::Point2f& p = left_kp[l].pt;
-    auto lo = std::lower_bound(ys.begin(), ys.end(), p.y - o.max_row_diff_px);
-    auto hi = std::upper_bound(ys.begin(), ys.end(), p.y + o.max_row_diff_px);
-    double d1 = std::numeric_limits<double>::max(), d2 = d1;
-    int r1 = -1;
-    for (auto it = lo; it != hi; ++it) {
-      const int r = by_y[static_cast<size_t>(it - ys.begin())];
-      const double disparity = p.x - right_kp[r].pt.x;
-      if (disparity < d_min || disparity > d_max) continue;
-      const double d = dist(l, r);
-      if (d < best_l_dist[r]) {
-        best_l_dist[r] = d;
-        best_l_for_r[r] = l;
+  auto match_half = [&](int part) {
+    std::vector<int>& best_l_for_r = part_best_l[part];
+    std::vector<double>& best_l_dist = part_best_dist[part];
+    best_l_for_r.assign(nr, -1);
+    best_l_dist.assign(nr, std::numeric_limits<double>::max());
+    const int l_begin = nl * part / kParts, l_end = nl * (part + 1) / kParts;
+    for (int l = l_begin; l < l_end; ++l) {
+      const cv::Point2f& p = left_kp[l].pt;
+      auto lo = std::lower_bound(ys.begin(), ys.end(), p.y - o.max_row_diff_px);
+      auto hi = std::upper_bound(ys.begin(), ys.end(), p.y + o.max_row_diff_px);
+      double d1 = std::numeric_limits<double>::max(), d2 = d1;
+      int r1 = -1;
+      for (auto it = lo; it != hi; ++it) {
+        const int r = by_y[static_cast<size_t>(it - ys.begin())];
+        const double disparity = p.x - right_kp[r].pt.x;
+        if (disparity < d_min || disparity > d_max) continue;
+        const double d = dist(l, r);
+        if (d < best_l_dist[r]) {
+          best_l_dist[r] = d;
+          best_l_for_r[r] = l;
+        }
+        if (d < d1) {
+          d2 = d1;
+          d1 = d;
+          r1 = r;
+        } else if (d < d2) {
+          d2 = d;
+        }
       }
-      if (d < d1) {
-        d2 = d1;
-        d1 = d;
-        r1 = r;
-      } else if (d < d2) {
-        d2 = d;
-      }
+      if (r1 < 0 || d1 > max_dist) continue;
+      if (d2 < std::numeric_limits<double>::max() && d1 > o.ratio * d2) continue;
+      best_r[l] = r1;
+      best_r_dist[l] = d1;
     }
-    if (r1 < 0 || d1 > max_dist) continue;
-    if (d2 < std::numeric_limits<double>::max() && d1 > o.ratio * d2) continue;
-    best_r[l] = r1;
-    best_r_dist[l] = d1;
-  }
-    }
-  }, kParts);
+  };
+  InParallel([&] { match_half(0); }, [&] { match_half(1); });
   std::vector<int> best_l_for_r = std::move(part_best_l[0]);
   for (int part = 1; part < kParts; ++part) {
     for (int r = 0; r < nr; ++r) {
