@@ -90,11 +90,13 @@ struct Correspondence {
   uint32_t point = 0;  // Model point.
   int scene = -1;      // Scene stereo feature.
   double weight = 1;   // Of its residuals in the refinement: 1 / (keypoint scale)^2.
+  bool stereo = true;  // False: a left keypoint without a right partner (left_px only).
 };
 
 constexpr double kHuberPx = 1.0;
 
-// Gauss-Newton with Huber weights on the reprojection errors in both rectified images; the pose
+// Gauss-Newton with Huber weights on the reprojection errors in both rectified images (the left
+// one only for left-only correspondences); the pose
 // update is left-multiplied (cam_from_object <- exp(delta) * cam_from_object).
 void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& use,
                 const StereoPinhole& cam, Eigen::Matrix3d* R, Eigen::Vector3d* t,
@@ -108,7 +110,7 @@ void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& us
       Eigen::Matrix<double, 3, 6> dp;
       dp.leftCols<3>().setIdentity();
       dp.rightCols<3>() = -Skew(p);
-      for (int side = 0; side < 2; ++side) {
+      for (int side = 0; side < (c[i].stereo ? 2 : 1); ++side) {
         const Eigen::Vector3d q = side == 0 ? p : Eigen::Vector3d(p.x() - cam.b, p.y(), p.z());
         const Eigen::Vector2d r =
             (side == 0 ? cam.Left(p) : cam.Right(p)) - (side == 0 ? c[i].left_px : c[i].right_px);
@@ -266,10 +268,13 @@ std::vector<int> StereoRansac(const std::vector<Correspondence>& c,
 
 // Residual weight of scene feature q: 1 / (its keypoint size over the detector's base size)^2,
 // at most 1 (coarse pyramid levels locate keypoints less precisely).
-double ScaleWeight(const StereoFeatures& f, int q, double base_size) {
-  if (base_size <= 0 || q >= static_cast<int>(f.size.size()) || f.size[q] <= 0) return 1;
-  const double scale = std::max(1.0, f.size[q] / base_size);
+double ScaleWeight(double size, double base_size) {
+  if (base_size <= 0 || size <= 0) return 1;
+  const double scale = std::max(1.0, size / base_size);
   return 1.0 / (scale * scale);
+}
+double ScaleWeight(const StereoFeatures& f, int q, double base_size) {
+  return q < static_cast<int>(f.size.size()) ? ScaleWeight(f.size[q], base_size) : 1.0;
 }
 
 // Brute-force Hamming matching of binary descriptors (`words` 64-bit words per row): for each
@@ -382,6 +387,19 @@ bool DetectorOptions::Check(std::string* error) const {
   if (window_max_features != 0 && window_max_features < 10) {
     return fail("detect.window_max_features must be 0 or at least 10");
   }
+  if (!(max_rotation_std_deg > 0)) return fail("detect.max_rotation_std_deg must be positive");
+  if (left_only_min_inliers < 6) return fail("detect.left_only_min_inliers must be at least 6");
+  if (std::find(PnpMethodNames().begin(), PnpMethodNames().end(), left_only_pnp_method) ==
+      PnpMethodNames().end()) {
+    return fail("detect.left_only_pnp_method: unknown method '" + left_only_pnp_method + "'");
+  }
+  if (left_only_iterations < 1) return fail("detect.left_only_iterations must be at least 1");
+  if (!(left_only_max_rotation_std_deg > 0)) {
+    return fail("detect.left_only_max_rotation_std_deg must be positive");
+  }
+  if (!(left_only_min_ambiguity_gain >= 0)) {
+    return fail("detect.left_only_min_ambiguity_gain must be >= 0");
+  }
   return true;
 }
 
@@ -444,6 +462,25 @@ void DetectorOptions::Register(OptionRegistry* r) {
          "Window depth range: the object's last depth range widened by this fraction (0 = the "
          "stereo depth limits)")
       .Range(0, 10);
+  r->Add("detect.max_rotation_std_deg", &max_rotation_std_deg,
+         "Largest 1-sigma rotation uncertainty of a detection, degrees");
+  r->Add("detect.left_only", &left_only,
+         "When the stereo pairs do not find the object, also match the left keypoints without a "
+         "right partner (what a near occluder hides from the right camera)");
+  r->Add("detect.left_only_min_inliers", &left_only_min_inliers,
+         "Left-only fallback: fewest final inliers")
+      .Min(6);
+  r->AddChoice("detect.left_only_pnp_method", &left_only_pnp_method, PnpMethodNames(),
+               "Left-only fallback: PnP RANSAC method");
+  r->Add("detect.left_only_iterations", &left_only_iterations,
+         "Left-only fallback: most PnP RANSAC iterations")
+      .Min(1);
+  r->Add("detect.left_only_max_rotation_std_deg", &left_only_max_rotation_std_deg,
+         "Left-only fallback: largest 1-sigma rotation uncertainty, degrees");
+  r->Add("detect.left_only_min_ambiguity_gain", &left_only_min_ambiguity_gain,
+         "Left-only fallback: least extra squared error of the mirrored planar pose, in units of "
+         "the pose's mean squared residual")
+      .Min(0);
   r->Add("detect.retry_full_frame", &retry_full_frame,
          "When the windowed search fails, search the whole frame at once");
 }
@@ -491,6 +528,19 @@ struct Detector::Impl {
   // `features` may have sub-pixel refinement pending (refined in place for the pairs used).
   Detection DetectModel(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
                         const cv::Mat& right_rect) const;
+  // The left-only fallback (DetectorOptions::left_only): every left keypoint matched, stereo
+  // pair or not.
+  Detection DetectModelLeftOnly(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
+                                const cv::Mat& right_rect) const;
+  // Scene-to-model matching of `descriptors` (ratio test against the best descriptor of another
+  // model point): model point -> (descriptor distance, query row), the closest query per point.
+  std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
+                                                         const cv::Mat& descriptors) const;
+  // Fills the pose, its uncertainty (from the refinement's `information`), the inliers and the
+  // grasps of `det` from the final pose R, t and inliers `use` of `corr`.
+  void Conclude(size_t m, const std::vector<Correspondence>& corr, const std::vector<int>& use,
+                const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                const Eigen::Matrix<double, 6, 6>& information, bool found, Detection* det) const;
   std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
@@ -674,7 +724,8 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
   for (size_t m = 0; m < d.models.size(); ++m) {
     Impl::ModelState& s = d.states[m];
     Stopwatch model_clock;
-    auto run = [&](const cv::Rect& window) {
+    // `last`: no full-frame retry follows, so the left-only fallback may run.
+    auto run = [&](const cv::Rect& window, bool last) {
       const bool whole = window == d.full;
       StereoMatchOptions stereo = d.stereo_options;
       if (!whole && s.window_max_depth_m > 0) {
@@ -691,12 +742,28 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       if (it == cache.end()) {
         Cached c;
         c.features = ComputeStereoFeatures(
-            left_rect, right_rect, d.rectified, whole ? *s.extractor : *s.window_extractor,
-            stereo, whole ? cv::Rect() : window, &c.timings, /*defer_subpixel=*/true);
+            left_rect, right_rect, d.rectified, whole ? *s.extractor : *s.window_extractor, stereo,
+            whole ? cv::Rect() : window, &c.timings, /*defer_subpixel=*/true);
         it = cache.emplace(key.str(), std::move(c)).first;
         computed = true;
       }
       Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect);
+      if (!det.found && d.options.left_only && last) {
+        Detection left = d.DetectModelLeftOnly(m, it->second.features, left_rect, right_rect);
+        if (left.found) {
+          left.candidates = det.candidates;
+          left.stereo_features = det.stereo_features;
+          left.candidate_px = std::move(det.candidate_px);
+          left.candidate_size = std::move(det.candidate_size);
+          left.stereo_px = std::move(det.stereo_px);
+          left.time.matching_ms += det.time.matching_ms;
+          left.time.pnp_ms += det.time.pnp_ms;
+          det = std::move(left);
+        } else {
+          det.time.matching_ms += left.time.matching_ms;
+          det.time.pnp_ms += left.time.pnp_ms;
+        }
+      }
       det.window = window;
       if (computed) {
         det.time.features_ms = it->second.timings.features_ms;
@@ -705,10 +772,11 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       return det;
     };
     const cv::Rect window = d.options.moving_window ? s.window : d.full;
-    Detection det = run(window);
-    if (!det.found && window != d.full && d.options.retry_full_frame) {
+    const bool retry = window != d.full && d.options.retry_full_frame;
+    Detection det = run(window, !retry);
+    if (!det.found && retry) {
       const DetectionTimings windowed = det.time;
-      det = run(d.full);
+      det = run(d.full, true);
       det.time.features_ms += windowed.features_ms;
       det.time.stereo_ms += windowed.stereo_ms;
       det.time.matching_ms += windowed.matching_ms;
@@ -720,6 +788,62 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
   }
   out.total_ms = clock.ElapsedMs();
   return out;
+}
+
+std::map<uint32_t, std::pair<float, int>> Detector::Impl::MatchToModel(
+    size_t m, const cv::Mat& descriptors) const {
+  const Model& model = models[m];
+  const ModelState& s = states[m];
+  std::map<uint32_t, std::pair<float, int>> best_for_point;  // point -> (distance, query)
+  if (descriptors.rows > 0) {
+    auto keep = [&](uint32_t point, float distance, int query) {
+      auto [pos, inserted] = best_for_point.emplace(point, std::make_pair(distance, query));
+      if (!inserted && distance < pos->second.first) pos->second = {distance, query};
+    };
+    if (s.hamming_words > 0) {
+      const cv::Mat& q = descriptors.isContinuous() ? descriptors : descriptors.clone();
+      std::vector<HammingMatch> matches(static_cast<size_t>(q.rows));
+      // The queries in two halves on two workers.
+      cv::parallel_for_(
+          cv::Range(0, 2),
+          [&](const cv::Range& parts) {
+            for (int part = parts.start; part < parts.end; ++part) {
+              const int begin = q.rows * part / 2, end = q.rows * (part + 1) / 2;
+              if (end > begin) {
+                MatchHamming(q.ptr<uint64_t>(begin), end - begin, s.hamming_model.ptr<uint64_t>(0),
+                             s.hamming_model.rows, s.hamming_words, model.descriptor_point.data(),
+                             matches.data() + begin);
+              }
+            }
+          },
+          2);
+      for (int i = 0; i < q.rows; ++i) {
+        const HammingMatch& h = matches[static_cast<size_t>(i)];
+        if (h.row < 0) continue;
+        if (h.second_other < std::numeric_limits<int>::max() &&
+            !(h.best < options.match_ratio * h.second_other)) {
+          continue;
+        }
+        keep(model.descriptor_point[h.row], static_cast<float>(h.best), i);
+      }
+    } else {
+      std::vector<std::vector<cv::DMatch>> knn;
+      s.matcher->knnMatch(UnitRows(descriptors), knn, s.knn);
+      for (const auto& candidates : knn) {
+        if (candidates.empty()) continue;
+        const cv::DMatch& best = candidates[0];
+        const uint32_t point = model.descriptor_point[best.trainIdx];
+        bool pass = true;
+        for (size_t k = 1; k < candidates.size(); ++k) {
+          if (model.descriptor_point[candidates[k].trainIdx] == point) continue;
+          pass = best.distance < options.match_ratio * candidates[k].distance;
+          break;
+        }
+        if (pass) keep(point, best.distance, best.queryIdx);
+      }
+    }
+  }
+  return best_for_point;
 }
 
 Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat& left_rect,
@@ -741,50 +865,7 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
   Stopwatch clock;
   std::vector<Correspondence> corr;
   if (f.size_pairs() > 0) {
-    std::map<uint32_t, std::pair<float, int>> best_for_point;  // point -> (distance, scene index)
-    auto keep = [&](uint32_t point, float distance, int query) {
-      auto [pos, inserted] = best_for_point.emplace(point, std::make_pair(distance, query));
-      if (!inserted && distance < pos->second.first) pos->second = {distance, query};
-    };
-    if (s.hamming_words > 0) {
-      const cv::Mat& q = f.descriptors.isContinuous() ? f.descriptors : f.descriptors.clone();
-      std::vector<HammingMatch> matches(static_cast<size_t>(q.rows));
-      // The queries in two halves on two workers.
-      cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& parts) {
-        for (int part = parts.start; part < parts.end; ++part) {
-          const int begin = q.rows * part / 2, end = q.rows * (part + 1) / 2;
-          if (end > begin) {
-            MatchHamming(q.ptr<uint64_t>(begin), end - begin, s.hamming_model.ptr<uint64_t>(0),
-                         s.hamming_model.rows, s.hamming_words, model.descriptor_point.data(),
-                         matches.data() + begin);
-          }
-        }
-      }, 2);
-      for (int i = 0; i < q.rows; ++i) {
-        const HammingMatch& h = matches[static_cast<size_t>(i)];
-        if (h.row < 0) continue;
-        if (h.second_other < std::numeric_limits<int>::max() &&
-            !(h.best < options.match_ratio * h.second_other)) {
-          continue;
-        }
-        keep(model.descriptor_point[h.row], static_cast<float>(h.best), i);
-      }
-    } else {
-      std::vector<std::vector<cv::DMatch>> knn;
-      s.matcher->knnMatch(UnitRows(f.descriptors), knn, s.knn);
-      for (const auto& candidates : knn) {
-        if (candidates.empty()) continue;
-        const cv::DMatch& best = candidates[0];
-        const uint32_t point = model.descriptor_point[best.trainIdx];
-        bool pass = true;
-        for (size_t k = 1; k < candidates.size(); ++k) {
-          if (model.descriptor_point[candidates[k].trainIdx] == point) continue;
-          pass = best.distance < options.match_ratio * candidates[k].distance;
-          break;
-        }
-        if (pass) keep(point, best.distance, best.queryIdx);
-      }
-    }
+    const std::map<uint32_t, std::pair<float, int>> best_for_point = MatchToModel(m, f.descriptors);
     corr.reserve(best_for_point.size());
     for (const auto& [point, match] : best_for_point) {
       const int q = match.second;
@@ -957,6 +1038,18 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
   }
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
   if (options.refine && verified) RefinePose(corr, use, pinhole, &R, &t, &information);
+  Conclude(m, corr, use, R, t, information,
+           verified && static_cast<int>(use.size()) >= options.min_inliers, &det);
+  det.time.pnp_ms = clock.ElapsedMs();
+  return det;
+}
+
+void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
+                              const std::vector<int>& use, const Eigen::Matrix3d& R,
+                              const Eigen::Vector3d& t,
+                              const Eigen::Matrix<double, 6, 6>& information, bool found,
+                              Detection* det) const {
+  const Model& model = models[m];
   {
     // 1-sigma pose uncertainty for 0.5 px of keypoint noise: the largest axis of the rotation
     // and translation blocks of the inverse information.
@@ -969,35 +1062,207 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
       const Eigen::Matrix3d origin_cov = J * cov * J.transpose();
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> origin(origin_cov);
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot(cov.bottomRightCorner<3, 3>());
-      det.translation_std_m = std::sqrt(std::max(0.0, origin.eigenvalues().maxCoeff()));
-      det.rotation_std_deg = std::sqrt(std::max(0.0, rot.eigenvalues().maxCoeff())) * 180 / M_PI;
+      det->translation_std_m = std::sqrt(std::max(0.0, origin.eigenvalues().maxCoeff()));
+      det->rotation_std_deg = std::sqrt(std::max(0.0, rot.eigenvalues().maxCoeff())) * 180 / M_PI;
     }
   }
-  det.inliers = static_cast<int>(use.size());
+  det->inliers = static_cast<int>(use.size());
+  det->stereo_inliers = 0;
   double error_sum = 0;
+  det->inlier_px.clear();
   for (int i : use) {
+    det->stereo_inliers += corr[i].stereo ? 1 : 0;
     error_sum += (pinhole.Left(R * corr[i].point_in_object + t) - corr[i].left_px).norm();
-    det.inlier_px.emplace_back(static_cast<float>(corr[i].left_px.x()),
-                               static_cast<float>(corr[i].left_px.y()));
+    det->inlier_px.emplace_back(static_cast<float>(corr[i].left_px.x()),
+                                static_cast<float>(corr[i].left_px.y()));
   }
-  det.reprojection_error_px = use.empty() ? 0 : error_sum / use.size();
-  det.found = verified && det.inliers >= options.min_inliers;
-  det.left_rect_from_object = Pose(R, t);
-  det.camera_from_object = left_from_left_rect * det.left_rect_from_object;
-  if (det.found) {
+  det->reprojection_error_px = use.empty() ? 0 : error_sum / use.size();
+  det->found = found && det->rotation_std_deg <= options.max_rotation_std_deg;
+  det->left_rect_from_object = Pose(R, t);
+  det->camera_from_object = left_from_left_rect * det->left_rect_from_object;
+  det->grasps.clear();
+  if (det->found) {
     for (const Grasp& g : model.grasps) {
       GraspDetection gd;
       gd.name = g.name;
-      gd.camera_from_grasp = det.camera_from_object * g.ObjectFromGrasp();
+      gd.camera_from_grasp = det->camera_from_object * g.ObjectFromGrasp();
       gd.arm_from_grasp = arm_from_camera * gd.camera_from_grasp;
       gd.arm = SolveArmIk(gd.arm_from_grasp.block<3, 1>(0, 3), arm_options);
-      det.grasps.push_back(std::move(gd));
+      det->grasps.push_back(std::move(gd));
     }
   } else {
+    det->inlier_px.clear();
+  }
+}
+
+Detection Detector::Impl::DetectModelLeftOnly(size_t m, StereoFeatures& f, const cv::Mat& left_rect,
+                                              const cv::Mat& right_rect) const {
+  const Model& model = models[m];
+  const ModelState& s = states[m];
+  Detection det;
+  det.model = model.name;
+  det.left_only = true;
+  Stopwatch clock;
+  const int min_inliers = std::max(options.min_inliers, options.left_only_min_inliers);
+  const int n = static_cast<int>(f.left_keypoints.size());
+  if (f.left_keypoint_descriptors.rows != n) return det;
+  std::vector<int> pair_of(static_cast<size_t>(n), -1);
+  for (size_t q = 0; q < f.left_index.size() && q < f.size_pairs(); ++q) {
+    pair_of[static_cast<size_t>(f.left_index[q])] = static_cast<int>(q);
+  }
+  std::vector<Correspondence> corr;
+  std::vector<int> pairs;
+  for (const auto& [point, match] : MatchToModel(m, f.left_keypoint_descriptors)) {
+    const cv::KeyPoint& kp = f.left_keypoints[static_cast<size_t>(match.second)];
+    Correspondence c;
+    c.point_in_object = model.points_in_object[point].cast<double>();
+    c.point_in_cam.setZero();
+    c.left_px = {kp.pt.x, kp.pt.y};
+    c.right_px.setZero();
+    c.point = point;
+    c.scene = pair_of[static_cast<size_t>(match.second)];
+    c.stereo = c.scene >= 0;
+    c.weight = ScaleWeight(kp.size, s.base_size);
+    if (c.stereo) pairs.push_back(c.scene);
+    corr.push_back(c);
+  }
+  RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, pairs, &f);
+  for (Correspondence& c : corr) {
+    if (!c.stereo) continue;
+    c.point_in_cam = f.point_in_cam[c.scene];
+    c.left_px = {f.left_px[c.scene].x, f.left_px[c.scene].y};
+    c.right_px = {f.right_px[c.scene].x, f.right_px[c.scene].y};
+  }
+  det.matches = static_cast<int>(corr.size());
+  det.time.matching_ms = clock.ElapsedMs();
+  clock.Restart();
+  auto done = [&]() {
+    det.time.pnp_ms = clock.ElapsedMs();
+    return det;
+  };
+  if (det.matches < min_inliers) return done();
+
+  const double fb = rectified.f * rectified.baseline_m;
+  const double thr = options.pnp_reprojection_px;
+  // Inliers: the left reprojection within thr, a stereo pair also the right one and its 3D
+  // point; `disagreeing` counts the stereo pairs that reproject in the left image only.
+  int disagreeing = 0;
+  auto collect = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+    std::vector<int> in;
+    disagreeing = 0;
+    for (int i = 0; i < static_cast<int>(corr.size()); ++i) {
+      const Correspondence& c = corr[i];
+      const Eigen::Vector3d p = R * c.point_in_object + t;
+      if (p.z() <= 1e-6 || (pinhole.Left(p) - c.left_px).norm() > thr) continue;
+      if (c.stereo) {
+        const double z = c.point_in_cam.z();
+        const double tol = options.agreement_m + options.agreement_disparity_px * z * z / fb;
+        if ((pinhole.Right(p) - c.right_px).norm() > thr || (p - c.point_in_cam).norm() > tol) {
+          ++disagreeing;
+          continue;
+        }
+      }
+      in.push_back(i);
+    }
+    return in;
+  };
+  // Sum of squared reprojection errors of the inliers `use` (left image, and right for stereo
+  // pairs) and their number.
+  auto squared_error = [&](const std::vector<int>& use, const Eigen::Matrix3d& R,
+                           const Eigen::Vector3d& t, int* count) {
+    double sum = 0;
+    *count = 0;
+    for (int i : use) {
+      const Eigen::Vector3d p = R * corr[i].point_in_object + t;
+      sum += (pinhole.Left(p) - corr[i].left_px).squaredNorm();
+      ++*count;
+      if (corr[i].stereo) {
+        sum += (pinhole.Right(p) - corr[i].right_px).squaredNorm();
+        ++*count;
+      }
+    }
+    return sum;
+  };
+  std::vector<cv::Point3f> object_points;
+  std::vector<cv::Point2f> image_points;
+  for (const Correspondence& c : corr) {
+    object_points.emplace_back(c.point_in_object.x(), c.point_in_object.y(), c.point_in_object.z());
+    image_points.emplace_back(c.left_px.x(), c.left_px.y());
+  }
+  cv::Mat rvec, tvec;
+  std::vector<int> ransac_inliers;
+  bool ok = false;
+  try {
+    ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(rectified.K()), cv::noArray(),
+                            rvec, tvec, false, options.left_only_iterations,
+                            static_cast<float>(thr), options.pnp_confidence, ransac_inliers,
+                            PnpFlags(options.left_only_pnp_method));
+  } catch (const cv::Exception&) {
+    ok = false;  // Degenerate sample sets are "not found".
+  }
+  det.ransac_inliers = static_cast<int>(ransac_inliers.size());
+  if (!ok || det.ransac_inliers < min_inliers) return done();
+  cv::Mat Rcv;
+  cv::Rodrigues(rvec, Rcv);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  cv::cv2eigen(Rcv, R);
+  t << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
+  std::vector<int> use = collect(R, t);
+  for (int round = 0; round < 3 && static_cast<int>(use.size()) >= min_inliers; ++round) {
+    RefinePose(corr, use, pinhole, &R, &t);
+    use = collect(R, t);
+  }
+  const int stereo_checked =
+      disagreeing + static_cast<int>(std::count_if(use.begin(), use.end(),
+                                                   [&](int i) { return corr[i].stereo; }));
+  bool accept = static_cast<int>(use.size()) >= min_inliers;
+  // The stereo pairs that reproject in the left image must mostly agree in 3D too.
+  accept = accept && (stereo_checked < 3 ||
+                      disagreeing <= (1 - options.min_agreement_ratio) * stereo_checked);
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+  if (accept) RefinePose(corr, use, pinhole, &R, &t, &information);
+  // The planar ambiguity: IPPE's two poses of the inliers as a plane, each refined on the same
+  // inliers; a different pose that explains them nearly as well makes this one a guess.
+  if (accept) {
+    std::vector<cv::Point3f> op;
+    std::vector<cv::Point2f> ip;
+    for (int i : use) {
+      op.push_back(object_points[static_cast<size_t>(i)]);
+      ip.push_back(image_points[static_cast<size_t>(i)]);
+    }
+    std::vector<cv::Mat> rvecs, tvecs;
+    try {
+      cv::solvePnPGeneric(op, ip, cv::Mat(rectified.K()), cv::noArray(), rvecs, tvecs, false,
+                          cv::SOLVEPNP_IPPE);
+    } catch (const cv::Exception&) {
+      rvecs.clear();
+    }
+    int count = 0;
+    const double own = squared_error(use, R, t, &count);
+    for (size_t k = 0; k < rvecs.size(); ++k) {
+      cv::Mat Ra;
+      cv::Rodrigues(rvecs[k], Ra);
+      Eigen::Matrix3d R2;
+      Eigen::Vector3d t2;
+      cv::cv2eigen(Ra, R2);
+      t2 << tvecs[k].at<double>(0), tvecs[k].at<double>(1), tvecs[k].at<double>(2);
+      RefinePose(corr, use, pinhole, &R2, &t2);
+      const double angle = Eigen::AngleAxisd(R2 * R.transpose()).angle() * 180 / M_PI;
+      if (angle < 5) continue;  // The same pose.
+      const double other = squared_error(use, R2, t2, &count);
+      // The other pose's extra squared error in units of this pose's mean squared residual.
+      const double gain = count > 0 && own > 0 ? (other - own) / (own / count) : 0;
+      if (gain < options.left_only_min_ambiguity_gain) accept = false;
+    }
+  }
+  Conclude(m, corr, use, R, t, information, accept, &det);
+  if (det.found && det.rotation_std_deg > options.left_only_max_rotation_std_deg) {
+    det.found = false;
+    det.grasps.clear();
     det.inlier_px.clear();
   }
-  det.time.pnp_ms = clock.ElapsedMs();
-  return det;
+  return done();
 }
 
 std::vector<Correspondence> Detector::Impl::GuidedMatches(
@@ -1159,6 +1424,8 @@ nlohmann::json DetectionToJson(const Detection& d, const std::string& frame) {
   j["model"] = d.model;
   j["found"] = d.found;
   j["inliers"] = d.inliers;
+  j["stereo_inliers"] = d.stereo_inliers;
+  j["left_only"] = d.left_only;
   j["matches"] = d.matches;
   j["stereo_features"] = d.stereo_features;
   j["T_camera_object"] = d.found ? MatrixToJson(d.camera_from_object) : nlohmann::json();

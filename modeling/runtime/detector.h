@@ -24,11 +24,19 @@
 //      is projected and matched to the scene stereo features within `guided_radius_px` that
 //      agree in 3D (descriptor distance below a bound, one feature per point), which recovers
 //      the matches the ratio test dropped, and the pose is refined on the larger set,
-//   7. found when the hypothesis kept `min_hypothesis_inliers` after its refinement and the final
-//      inliers (after guided matching) reach `min_inliers`; the next search window is then the
-//      projected model bounding box plus a margin that grows with the image motion (optionally
-//      shifted by the predicted motion); when the object is lost the window widens back to the
-//      whole frame.
+//   7. found when the hypothesis kept `min_hypothesis_inliers` after its refinement, the final
+//      inliers (after guided matching) reach `min_inliers` and the pose's rotation uncertainty
+//      is below `max_rotation_std_deg`,
+//   8. otherwise, in the frame's last search, the left-only fallback (`left_only`): every left
+//      keypoint is matched, stereo pair or not (behind a near occluder the right camera sees
+//      little of the object), PnP RANSAC on all of them, refinement (left residuals, and right
+//      ones for stereo pairs), and stricter tests since few stereo points check the pose: more
+//      inliers, the stereo pairs among them agreeing in 3D, a small rotation uncertainty, and the
+//      planar pose ambiguity resolved (IPPE's mirrored pose of the inliers, refined, must explain
+//      them clearly worse),
+//   9. after a detection the next search window is the projected model bounding box plus a
+//      margin that grows with the image motion (optionally shifted by the predicted motion);
+//      when the object is lost the window widens back to the whole frame.
 //
 // Frames: `left_rect` is the rectified left camera (RectifiedStereo), `camera` the calibration's
 // UNRECTIFIED left camera: camera_from_object = LeftFromLeftRect() * left_rect_from_object. The
@@ -118,6 +126,32 @@ struct DetectorOptions {
   // the stereo depth limits). The right image is then searched only over the disparities of that
   // range, not over every disparity down to stereo.min_depth_m.
   double window_depth_ratio = 1.0;
+  // Largest 1-sigma rotation uncertainty of a detection, degrees (the reported
+  // rotation_std_deg): a pose this loosely determined is more often wrong than right by 5
+  // degrees or more (measured: 3 of 5 such poses on 288 random views), and the arm should not
+  // act on it.
+  double max_rotation_std_deg = 2.5;
+  // Left-only fallback: when the stereo pairs do not find the object, match every left keypoint
+  // (also those without a right partner: behind a near occluder the right camera often sees
+  // little of what the left one sees) and run PnP RANSAC on all of them. Such a pose has few or
+  // no stereo points to check it, so it must pass stricter tests: more inliers, the stereo pairs
+  // among them agreeing in 3D, a small rotation uncertainty, and, when the inliers are coplanar,
+  // the planar pose ambiguity (the mirrored solution) clearly resolved.
+  bool left_only = true;
+  // Left-only fallback: fewest final inliers (and at least min_inliers).
+  int left_only_min_inliers = 15;
+  // Left-only fallback: PnP method and most RANSAC iterations (a minimal-sample USAC solver:
+  // often only 15-25 % of these matches are right; usac_magsac found 1 frame more of 114 but
+  // took up to 1.9 s on frames without the object, usac_default at most 65 ms per frame).
+  std::string left_only_pnp_method = "usac_default";
+  int left_only_iterations = 2000;
+  // Left-only fallback: largest 1-sigma rotation uncertainty, degrees.
+  double left_only_max_rotation_std_deg = 1.5;
+  // Left-only fallback, the planar ambiguity: the mirrored planar pose of the inliers (IPPE's
+  // other solution, refined) must leave a squared reprojection error larger by at least this
+  // many times the pose's mean squared residual (a likelihood-ratio test: about chi-square units
+  // when the residuals are the noise).
+  double left_only_min_ambiguity_gain = 25;
   // When the windowed search fails, search the whole frame in the same frame (instead of from
   // the next frame on, as Algorithm 2 does).
   bool retry_full_frame = true;
@@ -145,11 +179,15 @@ struct GraspDetection {
 struct Detection {
   std::string model;  // Model::name.
   bool found = false;
-  int candidates = 0;                // Left keypoints detected in the window.
-  int stereo_features = 0;           // Stereo-consistent pairs.
-  int matches = 0;                   // Matches to the model after the ratio test.
-  int ransac_inliers = 0;            // PnP RANSAC inliers (reprojection only).
-  int inliers = 0;                   // Final inliers (reprojection in both images + 3D agreement).
+  int candidates = 0;       // Left keypoints detected in the window.
+  int stereo_features = 0;  // Stereo-consistent pairs.
+  int matches = 0;          // Matches to the model after the ratio test.
+  int ransac_inliers = 0;   // PnP RANSAC inliers (reprojection only).
+  int inliers = 0;          // Final inliers (reprojection in both images + 3D agreement).
+  // Final inliers that are stereo pairs (the rest, found by the left-only fallback, are left
+  // keypoints without a right partner, checked in the left image only).
+  int stereo_inliers = 0;
+  bool left_only = false;  // Found by the left-only fallback (DetectorOptions::left_only).
   double reprojection_error_px = 0;  // Mean left-image reprojection error of the final inliers.
   // 1-sigma uncertainty of the pose (largest axis) for 0.5 px keypoint noise, from the final
   // refinement: rotation in degrees and the object origin's position in metres.

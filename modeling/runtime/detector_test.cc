@@ -151,15 +151,13 @@ void ExpectAccuracy(const Summary& s, const std::string& what) {
       what.c_str(), s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found,
       s.absent, Median(s.centre_mm), max_centre, Median(s.rotation_deg), max_rot);
   EXPECT_GE(s.unoccluded_found, 0.98 * s.unoccluded) << what;
-  // Goal: 90 % of the occluded frames. Not met: on this capture (seed 11) 17/19; on larger
-  // samples (96 frames, seeds 5 and 7, a model with 3 descriptors per point) 24/38 and 26/38.
-  // The misses are mostly 0.8-1.0 m away, where what the occluder leaves of the box is under
-  // 6000 pixels and most of the ratio-test matches are wrong (no consistent 3D-3D sample): the
-  // occluder, nearer the rig, hides more of the box from the right camera, so few of the box's
-  // keypoints keep a stereo partner (README, "Online detection"). This bound guards what is
-  // reached here.
+  // Goal: 90 % of the occluded frames. Met on this capture (seed 11: 19/19 with the left-only
+  // fallback, 17/19 without); not on larger samples (96 frames, seeds 5, 7 and 11, this model:
+  // 30, 31 and 36 of 38, 85 % in all). The misses are mostly 0.8-1.0 m away, where what the
+  // occluder leaves of the box is under 6000 pixels and most of the matches are wrong (README,
+  // "Online detection").
   if (s.occluded > 0) {
-    EXPECT_GE(s.occluded_found, 0.85 * s.occluded) << what;
+    EXPECT_GE(s.occluded_found, 0.9 * s.occluded) << what;
   }
   EXPECT_EQ(s.absent_found, 0) << what;
   EXPECT_LT(Median(s.centre_mm), 3.0) << what;
@@ -212,10 +210,11 @@ TEST(Detector, RandomCaptureFastSiftAccuracy) {
   so.occluded_ratio = 0.4;
   const Summary s = Summarise(RenderAndDetect(so, {model}));
   ASSERT_FALSE(s.centre_mm.empty());
-  std::printf("fast+sift random 960x540: unoccluded %d/%d, occluded %d/%d, absent %d/%d; centre "
-              "median %.2f mm, rotation median %.3f deg\n",
-              s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found,
-              s.absent, Median(s.centre_mm), Median(s.rotation_deg));
+  std::printf(
+      "fast+sift random 960x540: unoccluded %d/%d, occluded %d/%d, absent %d/%d; centre "
+      "median %.2f mm, rotation median %.3f deg\n",
+      s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found, s.absent,
+      Median(s.centre_mm), Median(s.rotation_deg));
   // Measured: 21/22 clear and 10/19 occluded frames, no false detection, medians 0.9 mm and
   // 0.44 deg. FAST is single-scale, so SIFT on its corners is not scale invariant and the views
   // far from the model's orbits are missed; ORB is the detector of the accuracy goals above.
@@ -231,10 +230,12 @@ TEST(Detector, RandomCaptureFastSiftAccuracy) {
 TEST(Detector, StereoHypothesesFindMoreThanPnpAlone) {
   SynthOptions so = Random(48, 11);
   so.occluded_ratio = 0.4;
-  DetectorOptions paper;
+  DetectorOptions ours;
+  ours.left_only = false;  // The stereo pairs only, in both.
+  DetectorOptions paper = ours;
   paper.hypotheses = "pnp";
   paper.guided_radius_px = 0;
-  const Summary with = Summarise(RenderAndDetect(so, {TruthModel("orb+orb")}));
+  const Summary with = Summarise(RenderAndDetect(so, {TruthModel("orb+orb")}, ours));
   const Summary without = Summarise(RenderAndDetect(so, {TruthModel("orb+orb")}, paper));
   std::printf("found: stereo+pnp with guided matching %d, PnP alone %d of %d frames\n",
               with.unoccluded_found + with.occluded_found,
@@ -242,6 +243,43 @@ TEST(Detector, StereoHypothesesFindMoreThanPnpAlone) {
   EXPECT_EQ(without.absent_found, 0);
   EXPECT_GE(with.unoccluded_found + with.occluded_found,
             without.unoccluded_found + without.occluded_found + 3);
+}
+
+// The left-only fallback: behind a near occluder the right camera sees little of the box, so
+// few of its keypoints keep a stereo partner; matching every left keypoint finds those views.
+// Its poses have few stereo points to check them, so each one is checked against the truth.
+TEST(Detector, LeftOnlyFallbackFindsOccludedViews) {
+  SynthOptions so = Random(48, 11);
+  so.occluded_ratio = 0.4;
+  DetectorOptions stereo_only;
+  stereo_only.left_only = false;
+  const auto with = RenderAndDetect(so, {TruthModel("orb+orb")});
+  const auto without = RenderAndDetect(so, {TruthModel("orb+orb")}, stereo_only);
+  const Summary a = Summarise(with), b = Summarise(without);
+  int left_only = 0;
+  for (const FrameOutcome& o : with) {
+    if (!o.detection.found || !o.detection.left_only) continue;
+    ++left_only;
+    ASSERT_TRUE(o.truth.object_present) << o.truth.name;
+    EXPECT_LT(o.centre_error_m, 0.02) << o.truth.name;
+    EXPECT_LT(o.rotation_error_deg, 5.0) << o.truth.name;
+    EXPECT_GE(o.detection.inliers, DetectorOptions().left_only_min_inliers) << o.truth.name;
+    EXPECT_LE(o.detection.stereo_inliers, o.detection.inliers) << o.truth.name;
+  }
+  std::printf(
+      "occluded found: %d/%d with the left-only fallback (%d left-only poses), %d/%d "
+      "without\n",
+      a.occluded_found, a.occluded, left_only, b.occluded_found, b.occluded);
+  EXPECT_GE(left_only, 2);
+  EXPECT_GE(a.occluded_found, b.occluded_found + 2);
+  EXPECT_EQ(a.absent_found, 0);
+  EXPECT_EQ(b.absent_found, 0);
+  for (const FrameOutcome& o : without) {
+    EXPECT_FALSE(o.detection.left_only);
+    if (o.detection.found) {
+      EXPECT_EQ(o.detection.stereo_inliers, o.detection.inliers);
+    }
+  }
 }
 
 TEST(Detector, OptionsCheck) {
@@ -260,6 +298,17 @@ TEST(Detector, OptionsCheck) {
   o = DetectorOptions();
   o.stereo_ransac_iterations = 0;
   EXPECT_FALSE(o.Check(&error));
+  o = DetectorOptions();
+  o.left_only_pnp_method = "magic";
+  EXPECT_FALSE(o.Check(&error));
+  EXPECT_NE(error.find("detect.left_only_pnp_method"), std::string::npos) << error;
+  o = DetectorOptions();
+  o.left_only_min_inliers = 5;
+  EXPECT_FALSE(o.Check(&error));
+  o = DetectorOptions();
+  o.max_rotation_std_deg = 0;
+  EXPECT_FALSE(o.Check(&error));
+  EXPECT_NE(error.find("detect.max_rotation_std_deg"), std::string::npos) << error;
 }
 
 TEST(Detector, ApproachWindowKeepsTheObjectOnceFound) {

@@ -74,6 +74,7 @@ void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const Rectif
     kept.point_in_cam.push_back(Triangulate(pl, pr, rect));
     kept.descriptors.push_back(f->descriptors.row(static_cast<int>(i)));
     kept.right_descriptors.push_back(f->right_descriptors.row(static_cast<int>(i)));
+    kept.left_index.push_back(f->left_index[i]);
   }
   *f = std::move(kept);
 }
@@ -260,6 +261,7 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
     out.point_in_cam.push_back(Triangulate(pl, pr, rect));
     out.descriptors.push_back(left_desc.row(l));
     out.right_descriptors.push_back(right_desc.row(r));
+    out.left_index.push_back(l);
   }
   return out;
 }
@@ -299,6 +301,7 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
     refine_ms = refine_clock.ElapsedMs();
   }
   out.left_keypoints = std::move(lk);
+  out.left_keypoint_descriptors = ldesc;
   if (timings) {
     timings->features_ms = extract_ms + refine_ms;  // The refinement counts as feature work.
     timings->matching_ms = clock.ElapsedMs() - refine_ms;

@@ -54,7 +54,9 @@ struct StereoFeatures {
   cv::Mat right_descriptors;                  // Right descriptors, one row per pair.
   int num_left = 0;                           // Keypoints detected in each image before the filter.
   int num_right = 0;
-  std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints (for drawing candidates).
+  std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints, kept or not.
+  cv::Mat left_keypoint_descriptors;         // Their descriptors, one row per left keypoint.
+  std::vector<int> left_index;               // Per pair: its row in left_keypoints.
   // Sub-pixel refinement left for later (ComputeStereoFeatures with `defer_subpixel`): one flag
   // per pair, 1 once RefineStereoPairs refined it. Empty when nothing is pending.
   std::vector<uint8_t> refined;
@@ -82,8 +84,7 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left_rect_gray, const cv::Ma
                                      const RectifiedStereo& rectified,
                                      const FeatureExtractor& extractor,
                                      const StereoMatchOptions& options, const cv::Rect& roi = {},
-                                     StereoTimings* timings = nullptr,
-                                     bool defer_subpixel = false);
+                                     StereoTimings* timings = nullptr, bool defer_subpixel = false);
 
 // Refines the pending pairs among `indices` in place (both pixels with cv::cornerSubPix, then
 // triangulated again); a pair the refinement would move out of the row or disparity limits keeps

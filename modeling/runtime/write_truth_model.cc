@@ -1,5 +1,6 @@
 // Test tool: writes the ground-truth model of modeling/runtime/test_model_fixture.h to a file.
-//   runtime_write_truth_model OUT.agm [WIDTH HEIGHT FRAMES_PER_ORBIT [FEATURE_TYPE]]
+//   runtime_write_truth_model OUT.agm [WIDTH HEIGHT FRAMES_PER_ORBIT [FEATURE_TYPE [MAX_DESC]]]
+// MAX_DESC: most descriptors kept per point (0 = every one; the detector tests use 0).
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -8,8 +9,9 @@
 #include "modeling/runtime/test_model_fixture.h"
 
 int main(int argc, char** argv) {
-  if (argc != 2 && argc != 5 && argc != 6) {
-    std::fprintf(stderr, "usage: %s OUT.agm [WIDTH HEIGHT FRAMES_PER_ORBIT [TYPE]]\n", argv[0]);
+  if (argc != 2 && argc != 5 && argc != 6 && argc != 7) {
+    std::fprintf(stderr, "usage: %s OUT.agm [WIDTH HEIGHT FRAMES_PER_ORBIT [TYPE [MAX_DESC]]]\n",
+                 argv[0]);
     return 2;
   }
   try {
@@ -19,7 +21,8 @@ int main(int argc, char** argv) {
       o.height = std::atoi(argv[3]);
       o.frames = std::atoi(argv[4]);
     }
-    if (argc == 6) o.feature_type = argv[5];
+    if (argc >= 6) o.feature_type = argv[5];
+    if (argc == 7) o.max_descriptors_per_point = std::atoi(argv[6]);
     const aerograsp::Model model = aerograsp::BuildTruthModel(o);
     aerograsp::WriteModel(model, argv[1]);
     std::printf("%s: %zu points, %d descriptors\n", argv[1], model.num_points(),
