@@ -526,12 +526,17 @@ struct Detector::Impl {
   std::vector<ModelState> states;
 
   // `features` may have sub-pixel refinement pending (refined in place for the pairs used).
+  // `pair_matches` (optional) receives the scene-to-model matches of the stereo pairs
+  // (MatchToModel of the pairs' descriptors).
   Detection DetectModel(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
-                        const cv::Mat& right_rect) const;
+                        const cv::Mat& right_rect,
+                        std::map<uint32_t, std::pair<float, int>>* pair_matches = nullptr) const;
   // The left-only fallback (DetectorOptions::left_only): every left keypoint matched, stereo
   // pair or not.
-  Detection DetectModelLeftOnly(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
-                                const cv::Mat& right_rect) const;
+  // pair with `pair_matches` from DetectModel (only the other left keypoints are matched again).
+  Detection DetectModelLeftOnly(
+      size_t m, StereoFeatures& features, const cv::Mat& left_rect, const cv::Mat& right_rect,
+      const std::map<uint32_t, std::pair<float, int>>& pair_matches) const;
   // Scene-to-model matching of `descriptors` (ratio test against the best descriptor of another
   // model point): model point -> (descriptor distance, query row), the closest query per point.
   std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
@@ -747,9 +752,11 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
         it = cache.emplace(key.str(), std::move(c)).first;
         computed = true;
       }
-      Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect);
+      std::map<uint32_t, std::pair<float, int>> pair_matches;
+      Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect, &pair_matches);
       if (!det.found && d.options.left_only && last) {
-        Detection left = d.DetectModelLeftOnly(m, it->second.features, left_rect, right_rect);
+        Detection left =
+            d.DetectModelLeftOnly(m, it->second.features, left_rect, right_rect, pair_matches);
         if (left.found) {
           left.candidates = det.candidates;
           left.stereo_features = det.stereo_features;
@@ -846,8 +853,9 @@ std::map<uint32_t, std::pair<float, int>> Detector::Impl::MatchToModel(
   return best_for_point;
 }
 
-Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat& left_rect,
-                                      const cv::Mat& right_rect) const {
+Detection Detector::Impl::DetectModel(
+    size_t m, StereoFeatures& f, const cv::Mat& left_rect, const cv::Mat& right_rect,
+    std::map<uint32_t, std::pair<float, int>>* pair_matches) const {
   const Model& model = models[m];
   const ModelState& s = states[m];
   Detection det;
@@ -865,7 +873,8 @@ Detection Detector::Impl::DetectModel(size_t m, StereoFeatures& f, const cv::Mat
   Stopwatch clock;
   std::vector<Correspondence> corr;
   if (f.size_pairs() > 0) {
-    const std::map<uint32_t, std::pair<float, int>> best_for_point = MatchToModel(m, f.descriptors);
+    std::map<uint32_t, std::pair<float, int>> best_for_point = MatchToModel(m, f.descriptors);
+    if (pair_matches) *pair_matches = best_for_point;
     corr.reserve(best_for_point.size());
     for (const auto& [point, match] : best_for_point) {
       const int q = match.second;
@@ -1095,8 +1104,9 @@ void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
   }
 }
 
-Detection Detector::Impl::DetectModelLeftOnly(size_t m, StereoFeatures& f, const cv::Mat& left_rect,
-                                              const cv::Mat& right_rect) const {
+Detection Detector::Impl::DetectModelLeftOnly(
+    size_t m, StereoFeatures& f, const cv::Mat& left_rect, const cv::Mat& right_rect,
+    const std::map<uint32_t, std::pair<float, int>>& pair_matches) const {
   const Model& model = models[m];
   const ModelState& s = states[m];
   Detection det;
@@ -1110,9 +1120,27 @@ Detection Detector::Impl::DetectModelLeftOnly(size_t m, StereoFeatures& f, const
   for (size_t q = 0; q < f.left_index.size() && q < f.size_pairs(); ++q) {
     pair_of[static_cast<size_t>(f.left_index[q])] = static_cast<int>(q);
   }
+  // The pairs were matched already: match the other left keypoints, then keep the closest left
+  // keypoint per model point of both (the same as matching every left keypoint at once).
+  std::vector<int> unpaired;
+  cv::Mat unpaired_descriptors;
+  for (int k = 0; k < n; ++k) {
+    if (pair_of[static_cast<size_t>(k)] >= 0) continue;
+    unpaired.push_back(k);
+    unpaired_descriptors.push_back(f.left_keypoint_descriptors.row(k));
+  }
+  std::map<uint32_t, std::pair<float, int>> best;  // point -> (distance, left keypoint)
+  for (const auto& [point, match] : pair_matches) {
+    best[point] = {match.first, f.left_index[static_cast<size_t>(match.second)]};
+  }
+  for (const auto& [point, match] : MatchToModel(m, unpaired_descriptors)) {
+    const int k = unpaired[static_cast<size_t>(match.second)];
+    auto [it, inserted] = best.emplace(point, std::make_pair(match.first, k));
+    if (!inserted && match.first < it->second.first) it->second = {match.first, k};
+  }
   std::vector<Correspondence> corr;
   std::vector<int> pairs;
-  for (const auto& [point, match] : MatchToModel(m, f.left_keypoint_descriptors)) {
+  for (const auto& [point, match] : best) {
     const cv::KeyPoint& kp = f.left_keypoints[static_cast<size_t>(match.second)];
     Correspondence c;
     c.point_in_object = model.points_in_object[point].cast<double>();
