@@ -141,10 +141,11 @@ struct DetectorOptions {
   // Left-only fallback: fewest final inliers (and at least min_inliers).
   int left_only_min_inliers = 15;
   // Left-only fallback: PnP method and most RANSAC iterations (a minimal-sample USAC solver:
-  // often only 15-25 % of these matches are right; usac_magsac found 1 frame more of 114 but
-  // took up to 1.9 s on frames without the object, usac_default at most 65 ms per frame).
+  // often only 15-25 % of these matches are right). Measured on 114 occluded views:
+  // usac_magsac found 1 more than usac_default but took up to 1.9 s on frames without the
+  // object; 2000 iterations found no more than 700, 300 one fewer).
   std::string left_only_pnp_method = "usac_default";
-  int left_only_iterations = 2000;
+  int left_only_iterations = 700;
   // Left-only fallback: largest 1-sigma rotation uncertainty, degrees.
   double left_only_max_rotation_std_deg = 1.5;
   // Left-only fallback, the planar ambiguity: the mirrored planar pose of the inliers (IPPE's

@@ -215,7 +215,7 @@ TEST(Detector, RandomCaptureFastSiftAccuracy) {
       "median %.2f mm, rotation median %.3f deg\n",
       s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found, s.absent,
       Median(s.centre_mm), Median(s.rotation_deg));
-  // Measured: 21/22 clear and 10/19 occluded frames, no false detection, medians 0.9 mm and
+  // Measured: 21/22 clear and 11/19 occluded frames, no false detection, medians 0.9 mm and
   // 0.44 deg. FAST is single-scale, so SIFT on its corners is not scale invariant and the views
   // far from the model's orbits are missed; ORB is the detector of the accuracy goals above.
   EXPECT_GE(s.unoccluded_found, 0.9 * s.unoccluded);
