@@ -81,7 +81,6 @@ int LastIterations(const std::string& path) {
   return iterations;
 }
 
-
 // A workspace folder: the one asked for, or a fresh temporary one.
 struct Workspace {
   fs::path root;
@@ -868,6 +867,10 @@ BundleReport AdjustWithColmap(const Capture& capture, const RectifiedStereo& rec
     (*report)["stereo_check_scale"] = check.scale;
     (*report)["seconds"] = clock.ElapsedSeconds();
   } catch (const CancelledError&) {
+    if (ws.temporary) {  // A cancel leaves nothing behind.
+      std::error_code ec;
+      fs::remove_all(ws.root, ec);
+    }
     throw;
   } catch (const Error& e) {
     if (ws.temporary) {

@@ -181,6 +181,19 @@ TEST(ColmapBackend, MissingProgramIsAClearError) {
   EXPECT_NE(msg2.find("not found on PATH"), std::string::npos) << msg2;
 }
 
+// The workspace a failed run keeps for inspection (named at the end of its message): checked to
+// exist, then removed.
+void RemoveKeptWorkspace(const std::string& message) {
+  const std::string tag = "workspace kept for inspection: ";
+  const size_t at = message.find(tag);
+  ASSERT_NE(at, std::string::npos) << message;
+  const size_t end = message.find(')', at);
+  const fs::path dir = message.substr(at + tag.size(), end - at - tag.size());
+  EXPECT_TRUE(fs::is_directory(dir / "logs")) << dir;
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
 TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
   const RenderedCapture& f = Orbit();
   BuildOptions o = ColmapBuild("triangulate", true);
@@ -190,11 +203,12 @@ TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
   const std::string msg = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
   EXPECT_NE(msg.find("COLMAP point_triangulator failed (exit status 1)"), std::string::npos) << msg;
   EXPECT_NE(msg.find("fake colmap: point_triangulator cannot run"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("workspace kept"), std::string::npos) << msg;
+  RemoveKeptWorkspace(msg);
   // A program that succeeds without writing anything: no model either.
   o.colmap.program = WriteScript("fake_colmap_silent", "exit 0");
   const std::string msg2 = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
   EXPECT_NE(msg2.find("wrote no model"), std::string::npos) << msg2;
+  RemoveKeptWorkspace(msg2);
 }
 
 TEST(ColmapBackend, CommandLineExitsNonZeroAndWritesNoModel) {
@@ -218,6 +232,7 @@ TEST(ColmapBackend, CommandLineExitsNonZeroAndWritesNoModel) {
     std::ifstream in(err);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     EXPECT_NE(text.find(expected), std::string::npos) << text;
+    if (program == fail) RemoveKeptWorkspace(text);
   }
 }
 
