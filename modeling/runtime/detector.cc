@@ -266,6 +266,41 @@ std::vector<int> StereoRansac(const std::vector<Correspondence>& c,
   return best;
 }
 
+// A pose from OpenCV's rotation and translation vectors.
+void PoseFromCv(const cv::Mat& rvec, const cv::Mat& tvec, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  cv::Mat Rcv;
+  cv::Rodrigues(rvec, Rcv);
+  cv::cv2eigen(Rcv, *R);
+  *t << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
+}
+
+// cv::solvePnPRansac on the left pixels of the correspondences `subset` of `c`; the inliers as
+// indices into `c`. False when it fails or throws (degenerate samples, e.g. collinear points).
+bool PnpRansac(const std::vector<Correspondence>& c, const std::vector<int>& subset,
+               const cv::Matx33d& K, int iterations, double reprojection_px, double confidence,
+               int flags, Eigen::Matrix3d* R, Eigen::Vector3d* t, std::vector<int>* inliers) {
+  std::vector<cv::Point3f> object_points;
+  std::vector<cv::Point2f> image_points;
+  for (int i : subset) {
+    const Eigen::Vector3d& p = c[i].point_in_object;
+    object_points.emplace_back(p.x(), p.y(), p.z());
+    image_points.emplace_back(c[i].left_px.x(), c[i].left_px.y());
+  }
+  cv::Mat rvec, tvec;
+  inliers->clear();
+  bool ok = false;
+  try {
+    ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(K), cv::noArray(), rvec, tvec,
+                            false, iterations, static_cast<float>(reprojection_px), confidence,
+                            *inliers, flags);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  for (int& i : *inliers) i = subset[static_cast<size_t>(i)];
+  if (ok) PoseFromCv(rvec, tvec, R, t);
+  return ok;
+}
+
 // Residual weight of scene feature q: 1 / (its keypoint size over the detector's base size)^2,
 // at most 1 (coarse pyramid levels locate keypoints less precisely).
 double ScaleWeight(double size, double base_size) {
@@ -541,6 +576,36 @@ struct Detector::Impl {
   // model point): model point -> (descriptor distance, query row), the closest query per point.
   std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
                                                          const cv::Mat& descriptors) const;
+  // 3D agreement of a stereo point with a posed model point: a fixed part plus the depth
+  // uncertainty of `agreement_disparity_px` at depth z.
+  double AgreementTolerance(double z) const {
+    return options.agreement_m +
+           options.agreement_disparity_px * z * z / (rectified.f * rectified.baseline_m);
+  }
+  bool Agrees(const Correspondence& c, const Eigen::Vector3d& point_in_cam) const {
+    return point_in_cam.z() > 0 &&
+           (point_in_cam - c.point_in_cam).norm() <= AgreementTolerance(c.point_in_cam.z());
+  }
+  // The correspondences of `cs` that the pose R, t explains: the left reprojection within
+  // pnp_reprojection_px and, for a stereo pair, the right one too and its 3D point agreeing
+  // (`disagreeing`, optional: the stereo pairs that pass in the left image only).
+  std::vector<int> CollectInliers(const std::vector<Correspondence>& cs, const Eigen::Matrix3d& R,
+                                  const Eigen::Vector3d& t, int* disagreeing = nullptr) const {
+    const double thr = options.pnp_reprojection_px;
+    std::vector<int> in;
+    if (disagreeing) *disagreeing = 0;
+    for (int i = 0; i < static_cast<int>(cs.size()); ++i) {
+      const Correspondence& c = cs[i];
+      const Eigen::Vector3d p = R * c.point_in_object + t;
+      if (p.z() <= 1e-6 || (pinhole.Left(p) - c.left_px).norm() > thr) continue;
+      if (c.stereo && ((pinhole.Right(p) - c.right_px).norm() > thr || !Agrees(c, p))) {
+        if (disagreeing) ++*disagreeing;
+        continue;
+      }
+      in.push_back(i);
+    }
+    return in;
+  }
   // Fills the pose, its uncertainty (from the refinement's `information`), the inliers and the
   // grasps of `det` from the final pose R, t and inliers `use` of `corr`.
   void Conclude(size_t m, const std::vector<Correspondence>& corr, const std::vector<int>& use,
@@ -916,29 +981,10 @@ Detection Detector::Impl::DetectModel(
     return det;
   }
 
-  const double fb = rectified.f * rectified.baseline_m;
-  auto tolerance_at = [&](double z) {
-    return options.agreement_m + options.agreement_disparity_px * z * z / fb;
-  };
   auto agrees = [&](const Correspondence& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    const Eigen::Vector3d p = R * c.point_in_object + t;
-    return p.z() > 0 && (p - c.point_in_cam).norm() <= tolerance_at(c.point_in_cam.z());
+    return Agrees(c, R * c.point_in_object + t);
   };
   const double thr = options.pnp_reprojection_px;
-  // Every correspondence that reprojects within `thr` in both images and agrees in 3D.
-  auto collect = [&](const std::vector<Correspondence>& cs, const Eigen::Matrix3d& R,
-                     const Eigen::Vector3d& t) {
-    std::vector<int> in;
-    for (int i = 0; i < static_cast<int>(cs.size()); ++i) {
-      const Eigen::Vector3d p = R * cs[i].point_in_object + t;
-      if (p.z() <= 1e-6) continue;
-      if ((pinhole.Left(p) - cs[i].left_px).norm() > thr) continue;
-      if ((pinhole.Right(p) - cs[i].right_px).norm() > thr) continue;
-      if (!agrees(cs[i], R, t)) continue;
-      in.push_back(i);
-    }
-    return in;
-  };
 
   // Hypothesis: 3D-3D RANSAC on the stereo points and/or PnP RANSAC.
   const bool stereo_hypotheses = options.hypotheses != "pnp";
@@ -950,7 +996,9 @@ Detection Detector::Impl::DetectModel(
   std::vector<int> use;
   if (stereo_hypotheses) {
     std::vector<double> tolerance(corr.size());
-    for (size_t i = 0; i < corr.size(); ++i) tolerance[i] = tolerance_at(corr[i].point_in_cam.z());
+    for (size_t i = 0; i < corr.size(); ++i) {
+      tolerance[i] = AgreementTolerance(corr[i].point_in_cam.z());
+    }
     candidates = StereoRansac(corr, tolerance, pinhole, thr, options.stereo_ransac_iterations,
                               options.pnp_confidence, &R, &t);
     det.ransac_inliers = static_cast<int>(candidates.size());
@@ -961,33 +1009,14 @@ Detection Detector::Impl::DetectModel(
     }
   }
   if (pnp_hypotheses) {
-    std::vector<cv::Point3f> object_points;
-    std::vector<cv::Point2f> image_points;
-    for (int i : candidates) {
-      const Correspondence& c = corr[i];
-      object_points.emplace_back(c.point_in_object.x(), c.point_in_object.y(),
-                                 c.point_in_object.z());
-      image_points.emplace_back(c.left_px.x(), c.left_px.y());
-    }
-    cv::Mat rvec, tvec;
+    Eigen::Matrix3d Rp;
+    Eigen::Vector3d tp;
     std::vector<int> pnp_inliers;
-    bool ok = false;
-    try {
-      ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(rectified.K()), cv::noArray(),
-                              rvec, tvec, false, options.pnp_iterations, static_cast<float>(thr),
-                              options.pnp_confidence, pnp_inliers, PnpFlags(options.pnp_method));
-    } catch (const cv::Exception&) {
-      ok = false;  // Degenerate sample sets (e.g. all points collinear) are "not found".
-    }
-    for (int& i : pnp_inliers) i = candidates[i];
+    const bool ok =
+        PnpRansac(corr, candidates, rectified.K(), options.pnp_iterations, thr,
+                  options.pnp_confidence, PnpFlags(options.pnp_method), &Rp, &tp, &pnp_inliers);
     if (!stereo_hypotheses) det.ransac_inliers = static_cast<int>(pnp_inliers.size());
     if (ok && static_cast<int>(pnp_inliers.size()) >= hypothesis_inliers) {
-      cv::Mat Rcv;
-      cv::Rodrigues(rvec, Rcv);
-      Eigen::Matrix3d Rp;
-      Eigen::Vector3d tp;
-      cv::cv2eigen(Rcv, Rp);
-      tp << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
       std::vector<int> agreeing;
       for (int i : pnp_inliers) {
         if (agrees(corr[i], Rp, tp)) agreeing.push_back(i);
@@ -1023,7 +1052,7 @@ Detection Detector::Impl::DetectModel(
   // Refine, collect the inliers again from every match, refine once more.
   for (int round = 0; round < 2; ++round) {
     if (options.refine) RefinePose(corr, use, pinhole, &R, &t);
-    use = collect(corr, R, t);
+    use = CollectInliers(corr, R, t);
     if (static_cast<int>(use.size()) < hypothesis_inliers) break;
   }
   const bool verified = static_cast<int>(use.size()) >= hypothesis_inliers;
@@ -1032,13 +1061,13 @@ Detection Detector::Impl::DetectModel(
     std::vector<Correspondence> guided = GuidedMatches(m, f, R, t, corr);
     refine_pixels(&guided);
     if (guided.size() > use.size()) {
-      std::vector<int> again = collect(guided, R, t);
+      std::vector<int> again = CollectInliers(guided, R, t);
       if (again.size() >= use.size()) {
         corr.swap(guided);
         use.swap(again);
         for (int round = 0; round < 2; ++round) {
           if (options.refine) RefinePose(corr, use, pinhole, &R, &t);
-          std::vector<int> next = collect(corr, R, t);
+          std::vector<int> next = CollectInliers(corr, R, t);
           if (next.size() < use.size() * 0.9) break;
           use.swap(next);
         }
@@ -1170,29 +1199,10 @@ Detection Detector::Impl::DetectModelLeftOnly(
   };
   if (det.matches < min_inliers) return done();
 
-  const double fb = rectified.f * rectified.baseline_m;
-  const double thr = options.pnp_reprojection_px;
-  // Inliers: the left reprojection within thr, a stereo pair also the right one and its 3D
-  // point; `disagreeing` counts the stereo pairs that reproject in the left image only.
+  // `disagreeing`: the stereo pairs that reproject in the left image only.
   int disagreeing = 0;
   auto collect = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    std::vector<int> in;
-    disagreeing = 0;
-    for (int i = 0; i < static_cast<int>(corr.size()); ++i) {
-      const Correspondence& c = corr[i];
-      const Eigen::Vector3d p = R * c.point_in_object + t;
-      if (p.z() <= 1e-6 || (pinhole.Left(p) - c.left_px).norm() > thr) continue;
-      if (c.stereo) {
-        const double z = c.point_in_cam.z();
-        const double tol = options.agreement_m + options.agreement_disparity_px * z * z / fb;
-        if ((pinhole.Right(p) - c.right_px).norm() > thr || (p - c.point_in_cam).norm() > tol) {
-          ++disagreeing;
-          continue;
-        }
-      }
-      in.push_back(i);
-    }
-    return in;
+    return CollectInliers(corr, R, t, &disagreeing);
   };
   // Sum of squared reprojection errors of the inliers `use` (left image, and right for stereo
   // pairs) and their number.
@@ -1211,31 +1221,16 @@ Detection Detector::Impl::DetectModelLeftOnly(
     }
     return sum;
   };
-  std::vector<cv::Point3f> object_points;
-  std::vector<cv::Point2f> image_points;
-  for (const Correspondence& c : corr) {
-    object_points.emplace_back(c.point_in_object.x(), c.point_in_object.y(), c.point_in_object.z());
-    image_points.emplace_back(c.left_px.x(), c.left_px.y());
-  }
-  cv::Mat rvec, tvec;
-  std::vector<int> ransac_inliers;
-  bool ok = false;
-  try {
-    ok = cv::solvePnPRansac(object_points, image_points, cv::Mat(rectified.K()), cv::noArray(),
-                            rvec, tvec, false, options.left_only_iterations,
-                            static_cast<float>(thr), options.pnp_confidence, ransac_inliers,
-                            PnpFlags(options.left_only_pnp_method));
-  } catch (const cv::Exception&) {
-    ok = false;  // Degenerate sample sets are "not found".
-  }
-  det.ransac_inliers = static_cast<int>(ransac_inliers.size());
-  if (!ok || det.ransac_inliers < min_inliers) return done();
-  cv::Mat Rcv;
-  cv::Rodrigues(rvec, Rcv);
+  std::vector<int> all(corr.size());
+  std::iota(all.begin(), all.end(), 0);
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
-  cv::cv2eigen(Rcv, R);
-  t << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
+  std::vector<int> ransac_inliers;
+  const bool ok = PnpRansac(corr, all, rectified.K(), options.left_only_iterations,
+                            options.pnp_reprojection_px, options.pnp_confidence,
+                            PnpFlags(options.left_only_pnp_method), &R, &t, &ransac_inliers);
+  det.ransac_inliers = static_cast<int>(ransac_inliers.size());
+  if (!ok || det.ransac_inliers < min_inliers) return done();
   std::vector<int> use = collect(R, t);
   for (int round = 0; round < 3 && static_cast<int>(use.size()) >= min_inliers; ++round) {
     RefinePose(corr, use, pinhole, &R, &t);
@@ -1256,8 +1251,9 @@ Detection Detector::Impl::DetectModelLeftOnly(
     std::vector<cv::Point3f> op;
     std::vector<cv::Point2f> ip;
     for (int i : use) {
-      op.push_back(object_points[static_cast<size_t>(i)]);
-      ip.push_back(image_points[static_cast<size_t>(i)]);
+      const Eigen::Vector3d& p = corr[i].point_in_object;
+      op.emplace_back(p.x(), p.y(), p.z());
+      ip.emplace_back(corr[i].left_px.x(), corr[i].left_px.y());
     }
     std::vector<cv::Mat> rvecs, tvecs;
     try {
@@ -1269,12 +1265,9 @@ Detection Detector::Impl::DetectModelLeftOnly(
     int count = 0;
     const double own = squared_error(use, R, t, &count);
     for (size_t k = 0; k < rvecs.size(); ++k) {
-      cv::Mat Ra;
-      cv::Rodrigues(rvecs[k], Ra);
       Eigen::Matrix3d R2;
       Eigen::Vector3d t2;
-      cv::cv2eigen(Ra, R2);
-      t2 << tvecs[k].at<double>(0), tvecs[k].at<double>(1), tvecs[k].at<double>(2);
+      PoseFromCv(rvecs[k], tvecs[k], &R2, &t2);
       RefinePose(corr, use, pinhole, &R2, &t2);
       const double angle = Eigen::AngleAxisd(R2 * R.transpose()).angle() * 180 / M_PI;
       if (angle < 5) continue;  // The same pose.
@@ -1300,7 +1293,6 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
   const ModelState& s = states[m];
   const double radius = options.guided_radius_px;
   const double max_distance = s.binary ? options.guided_max_hamming : options.guided_max_l2;
-  const double fb = rectified.f * rectified.baseline_m;
   // Scene features bucketed by cells of the search radius.
   const int cols = static_cast<int>(std::ceil(full.width / radius)) + 1;
   const int rows = static_cast<int>(std::ceil(full.height / radius)) + 1;
@@ -1321,7 +1313,7 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
         u.y() > full.height + radius) {
       continue;
     }
-    const double tol = options.agreement_m + options.agreement_disparity_px * p.z() * p.z() / fb;
+    const double tol = AgreementTolerance(p.z());
     const int cx = static_cast<int>(std::floor(u.x() / radius));
     const int cy = static_cast<int>(std::floor(u.y() / radius));
     for (int y = std::max(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y) {
