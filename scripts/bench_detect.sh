@@ -16,9 +16,11 @@ WORK="${1:-$(mktemp -d /tmp/aerograsp-bench-detect-XXXXXX)}"
 mkdir -p "$WORK"
 [[ -x "$BIN" ]] || { echo "error: $BIN not built (set AEROGRASP_BIN)" >&2; exit 1; }
 
-# NAME SIZE FEATURES [ORBIT_SIZE]: the model is built from an orbit of ORBIT_SIZE (default SIZE).
+# NAME SIZE FEATURES [ORBIT_SIZE [DETECT OPTIONS...]]: the model is built from an orbit of
+# ORBIT_SIZE (default SIZE); the options go to `bench detect`.
 run_case() {
   local name="$1" size="$2" features="$3" orbit_size="${4:-$2}"
+  shift $(( $# < 4 ? $# : 4 ))
   local dir="$WORK/$name"
   mkdir -p "$dir"
   if [[ ! -f "$dir/orbit/gt.json" ]]; then
@@ -34,7 +36,7 @@ run_case() {
     "$BIN" --quiet synth --kind approach --frames 30 --size "$size" --seed 4 --force "$dir/approach"
   fi
   echo "$name: timing the detector" >&2
-  "$BIN" bench detect "$dir/model.agm" "$dir/approach" --repeats "$REPEATS"
+  "$BIN" bench detect "$dir/model.agm" "$dir/approach" --repeats "$REPEATS" "$@"
 }
 
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
@@ -44,3 +46,7 @@ run_case orb-1280x720 1280x720 orb+orb
 # three frames, so that model comes from a 1280x720 orbit.
 run_case fast-sift-640x480 640x480 fast+sift 1280x720
 run_case fast-sift-1280x720 1280x720 fast+sift
+# What the left-only fallback costs (it runs in the frames where the stereo pairs found nothing),
+# right after the same case with it on.
+run_case orb-640x480 640x480 orb+orb 640x480
+run_case orb-640x480 640x480 orb+orb 640x480 --detect.left_only false
