@@ -9,6 +9,8 @@ aerograsp_add_library(NAME aerograsp_runtime
 )
 
 aerograsp_add_test(NAME runtime_arm_test SRCS arm_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_stereo_features_test SRCS stereo_features_test.cc
+  LINK aerograsp_runtime aerograsp_synth)
 aerograsp_add_test(NAME runtime_detector_test
   SRCS detector_test.cc test_model_fixture.cc
   LINK aerograsp_runtime aerograsp_synth

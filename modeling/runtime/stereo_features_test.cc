@@ -1,0 +1,115 @@
+// Stereo-filtered features against the renderer's truth: the pairs on the object triangulate onto
+// its surface, and the bookkeeping that ties pairs to the left keypoints (left_index, the kept
+// descriptors, every left keypoint's descriptor) is consistent.
+#include "modeling/runtime/stereo_features.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "io/rectify.h"
+#include "modeling/synth/synth.h"
+
+namespace aerograsp {
+namespace {
+
+TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
+  SynthOptions so;
+  so.kind = "random";
+  so.frames = 4;
+  so.width = 960;
+  so.height = 540;
+  so.seed = 21;
+  so.occluded_ratio = 0;
+  so.absent_ratio = 0;
+  const SynthRenderer renderer(so);
+  const RectifiedStereo rect = RectifiedStereo::Compute(renderer.calibration());
+  cv::Matx44d left_from_rect_cv = rect.LeftFromLeftRect();
+  Eigen::Matrix4d left_from_rect;
+  cv::cv2eigen(cv::Mat(left_from_rect_cv), left_from_rect);
+  FeatureOptions fo;
+  fo.type = "orb+orb";
+  const FeatureExtractor extractor(fo);
+  const StereoMatchOptions options;
+  std::vector<double> surface_mm, refined_mm;
+  for (size_t i = 0; i < renderer.size(); ++i) {
+    const SynthStereoImages images = renderer.RenderFrame(i);
+    cv::Mat left, right, left_gray, right_gray, labels;
+    rect.Rectify(images.left, images.right, &left, &right);
+    cv::cvtColor(left, left_gray, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right, right_gray, cv::COLOR_BGR2GRAY);
+    rect.RectifyLeft(images.left_labels, &labels);  // Nearest would be exact; edges are skipped.
+    const StereoFeatures f = ComputeStereoFeatures(left_gray, right_gray, rect, extractor, options,
+                                                   {}, nullptr, /*defer_subpixel=*/true);
+    // The same pairs with their sub-pixel refinement (what the detector does for the pairs it
+    // uses).
+    StereoFeatures refined = f;
+    std::vector<int> every(f.size_pairs());
+    for (size_t q = 0; q < every.size(); ++q) every[q] = static_cast<int>(q);
+    RefineStereoPairs(left_gray, right_gray, rect, options, every, &refined);
+    ASSERT_GT(f.size_pairs(), 50u) << "frame " << i;
+    // Bookkeeping: one descriptor row per left keypoint; each pair points back at its keypoint
+    // and carries that keypoint's descriptor.
+    ASSERT_EQ(f.left_keypoint_descriptors.rows, static_cast<int>(f.left_keypoints.size()));
+    ASSERT_EQ(f.left_index.size(), f.size_pairs());
+    std::vector<int> seen(f.left_keypoints.size(), 0);
+    for (size_t q = 0; q < f.size_pairs(); ++q) {
+      const int k = f.left_index[q];
+      ASSERT_GE(k, 0);
+      ASSERT_LT(k, static_cast<int>(f.left_keypoints.size()));
+      EXPECT_EQ(++seen[static_cast<size_t>(k)], 1) << "keypoint " << k << " in two pairs";
+      EXPECT_EQ(f.left_keypoints[static_cast<size_t>(k)].pt, f.left_px[q]);
+      EXPECT_EQ(cv::norm(f.descriptors.row(static_cast<int>(q)), f.left_keypoint_descriptors.row(k),
+                         cv::NORM_HAMMING),
+                0);
+    }
+    // Geometry: pairs well inside the object's silhouette triangulate onto its surface.
+    const Eigen::Matrix4d object_from_rect =
+        renderer.frame(i).left_from_object.matrix().inverse() * left_from_rect;
+    for (size_t q = 0; q < f.size_pairs(); ++q) {
+      const cv::Point px(cvRound(f.left_px[q].x), cvRound(f.left_px[q].y));
+      bool inside = true;
+      for (int dy = -3; dy <= 3 && inside; ++dy) {
+        for (int dx = -3; dx <= 3 && inside; ++dx) {
+          const cv::Point p = px + cv::Point(dx, dy);
+          inside = p.inside(cv::Rect(0, 0, labels.cols, labels.rows)) &&
+                   labels.at<uint8_t>(p) == kSynthObject;
+        }
+      }
+      if (!inside) continue;
+      auto surface = [&](const Eigen::Vector3d& point_in_cam) {
+        const Eigen::Vector3d point_in_object =
+            object_from_rect.block<3, 3>(0, 0) * point_in_cam + object_from_rect.block<3, 1>(0, 3);
+        return 1000 * DistanceToObjectSurface(renderer.object(), point_in_object);
+      };
+      surface_mm.push_back(surface(f.point_in_cam[q]));
+      refined_mm.push_back(surface(refined.point_in_cam[q]));
+    }
+  }
+  ASSERT_GT(surface_mm.size(), 40u);
+  auto quantile = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
+  };
+  const double median = quantile(surface_mm, 0.5), p90 = quantile(surface_mm, 0.9);
+  const double refined_median = quantile(refined_mm, 0.5), refined_p90 = quantile(refined_mm, 0.9);
+  std::printf(
+      "%zu pairs on the object, distance to its surface: integer pixels median %.2f mm, "
+      "90th percentile %.2f mm; refined %.2f mm, %.2f mm\n",
+      surface_mm.size(), median, p90, refined_median, refined_p90);
+  // ORB pixels at 0.3-1.0 m: a pixel of disparity is 3-16 mm of depth there. Measured: 3.50 /
+  // 11.6 mm with integer pixels and 3.52 / 11.9 mm after cv::cornerSubPix in both images, which
+  // does not sharpen the depth (each image is refined on its own).
+  EXPECT_LT(median, 5.0);
+  EXPECT_LT(p90, 20.0);
+  EXPECT_LT(refined_median, 5.0);
+  EXPECT_LT(refined_p90, 20.0);
+}
+
+}  // namespace
+}  // namespace aerograsp
