@@ -3,15 +3,7 @@
 # batch: exit codes, JSON summaries, no half-written models, --write-config/--config round trip,
 # and `detect --ground-truth` on the second sample scoring the fresh model.
 set -euo pipefail
-BIN=${1:-${AEROGRASP_BIN:-build/bin/aerograsp}}
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-expect_rc() {  # expect_rc CODE command...
-  local want=$1; shift
-  set +e; "$@" >"$TMP/out" 2>"$TMP/err"; local rc=$?; set -e
-  [ $rc -eq "$want" ] || fail "$* returned $rc, expected $want: $(cat "$TMP/err")"
-}
+source "$(dirname "$0")/cli_test_lib.sh"
 
 # Usage errors are 2, bad input is 1 and writes nothing.
 expect_rc 2 "$BIN" build

@@ -4,18 +4,7 @@
 # an unknown grasp name, a taken name, non-orthogonal axes, bad options) gives a message naming
 # the thing, a non-zero exit, and leaves the model file byte for byte as it was.
 set -euo pipefail
-BIN=${1:-${AEROGRASP_BIN:-build/bin/aerograsp}}
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-expect_rc() {  # expect_rc CODE command...
-  local want=$1; shift
-  set +e; "$@" >"$TMP/out" 2>"$TMP/err"; local rc=$?; set -e
-  [ $rc -eq "$want" ] || fail "$* returned $rc, expected $want: $(cat "$TMP/err")"
-}
-expect_err() {  # expect_err TEXT: the last command's stderr names TEXT
-  grep -qF -- "$1" "$TMP/err" || fail "the error does not name '$1': $(cat "$TMP/err")"
-}
+source "$(dirname "$0")/cli_test_lib.sh"
 M="$TMP/box.agm"
 "$BIN" -q build samples/box_orbit -o "$M"
 

@@ -2,10 +2,7 @@
 # End-to-end: `aerograsp synth` writes a readable capture, reports JSON, refuses to overwrite,
 # honours --config/--write-config, and returns 2 on usage errors.
 set -euo pipefail
-BIN=${1:-${AEROGRASP_BIN:-build/bin/aerograsp}}
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "$0")/cli_test_lib.sh"
 
 "$BIN" --json synth "$TMP/cap" --kind random --frames 3 --size 192x108 --seed 4 >"$TMP/out.json"
 grep -q '"frames": 3' "$TMP/out.json" || fail "JSON summary lacks frames: $(cat "$TMP/out.json")"
