@@ -607,10 +607,12 @@ struct Detector::Impl {
     return in;
   }
   // Fills the pose, its uncertainty (from the refinement's `information`), the inliers and the
-  // grasps of `det` from the final pose R, t and inliers `use` of `corr`.
+  // grasps of `det` from the final pose R, t and inliers `use` of `corr`; found when `accept` and
+  // the rotation uncertainty is at most `max_rotation_std_deg`.
   void Conclude(size_t m, const std::vector<Correspondence>& corr, const std::vector<int>& use,
                 const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
-                const Eigen::Matrix<double, 6, 6>& information, bool found, Detection* det) const;
+                const Eigen::Matrix<double, 6, 6>& information, bool accept,
+                double max_rotation_std_deg, Detection* det) const;
   std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
@@ -939,7 +941,6 @@ Detection Detector::Impl::DetectModel(
   std::vector<Correspondence> corr;
   if (f.size_pairs() > 0) {
     std::map<uint32_t, std::pair<float, int>> best_for_point = MatchToModel(m, f.descriptors);
-    if (pair_matches) *pair_matches = best_for_point;
     corr.reserve(best_for_point.size());
     for (const auto& [point, match] : best_for_point) {
       const int q = match.second;
@@ -953,6 +954,7 @@ Detection Detector::Impl::DetectModel(
       c.weight = ScaleWeight(f, q, s.base_size);
       corr.push_back(c);
     }
+    if (pair_matches) *pair_matches = std::move(best_for_point);
   }
   // Sub-pixel refinement of the scene features in `cs` (when pending), and their pixels and
   // stereo points taken again.
@@ -1077,7 +1079,8 @@ Detection Detector::Impl::DetectModel(
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
   if (options.refine && verified) RefinePose(corr, use, pinhole, &R, &t, &information);
   Conclude(m, corr, use, R, t, information,
-           verified && static_cast<int>(use.size()) >= options.min_inliers, &det);
+           verified && static_cast<int>(use.size()) >= options.min_inliers,
+           options.max_rotation_std_deg, &det);
   det.time.pnp_ms = clock.ElapsedMs();
   return det;
 }
@@ -1085,8 +1088,8 @@ Detection Detector::Impl::DetectModel(
 void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
                               const std::vector<int>& use, const Eigen::Matrix3d& R,
                               const Eigen::Vector3d& t,
-                              const Eigen::Matrix<double, 6, 6>& information, bool found,
-                              Detection* det) const {
+                              const Eigen::Matrix<double, 6, 6>& information, bool accept,
+                              double max_rotation_std_deg, Detection* det) const {
   const Model& model = models[m];
   {
     // 1-sigma pose uncertainty for 0.5 px of keypoint noise: the largest axis of the rotation
@@ -1115,7 +1118,7 @@ void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
                                 static_cast<float>(corr[i].left_px.y()));
   }
   det->reprojection_error_px = use.empty() ? 0 : error_sum / use.size();
-  det->found = found && det->rotation_std_deg <= options.max_rotation_std_deg;
+  det->found = accept && det->rotation_std_deg <= max_rotation_std_deg;
   det->left_rect_from_object = Pose(R, t);
   det->camera_from_object = left_from_left_rect * det->left_rect_from_object;
   det->grasps.clear();
@@ -1277,12 +1280,8 @@ Detection Detector::Impl::DetectModelLeftOnly(
       if (gain < options.left_only_min_ambiguity_gain) accept = false;
     }
   }
-  Conclude(m, corr, use, R, t, information, accept, &det);
-  if (det.found && det.rotation_std_deg > options.left_only_max_rotation_std_deg) {
-    det.found = false;
-    det.grasps.clear();
-    det.inlier_px.clear();
-  }
+  Conclude(m, corr, use, R, t, information, accept,
+           std::min(options.max_rotation_std_deg, options.left_only_max_rotation_std_deg), &det);
   return done();
 }
 
