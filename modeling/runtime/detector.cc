@@ -479,6 +479,8 @@ void DetectorOptions::Register(OptionRegistry* r) {
          "3D-3D agreement tolerance: disparity uncertainty turned into depth, px")
       .Range(0, 20);
   r->Add("detect.refine", &refine, "Refine the pose on both rectified images");
+  r->Add("detect.subpixel_disparity", &subpixel_disparity,
+         "Refine the matched stereo pairs' disparity by patch alignment along the row");
   r->Add("detect.moving_window", &moving_window, "Moving search window after a detection");
   r->Add("detect.window_margin_px", &window_margin_px, "Window margin: fixed part, px").Min(0);
   r->Add("detect.window_margin_ratio", &window_margin_ratio,
@@ -962,7 +964,8 @@ Detection Detector::Impl::DetectModel(
     if (f.refined.empty()) return;
     std::vector<int> scene;
     for (const Correspondence& c : *cs) scene.push_back(c.scene);
-    RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, scene, &f);
+    RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, scene, &f,
+                      options.subpixel_disparity);
     for (Correspondence& c : *cs) {
       c.point_in_cam = f.point_in_cam[c.scene];
       c.left_px = {f.left_px[c.scene].x, f.left_px[c.scene].y};
@@ -1186,7 +1189,8 @@ Detection Detector::Impl::DetectModelLeftOnly(
     if (c.stereo) pairs.push_back(c.scene);
     corr.push_back(c);
   }
-  RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, pairs, &f);
+  RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, pairs, &f,
+                    options.subpixel_disparity);
   for (Correspondence& c : corr) {
     if (!c.stereo) continue;
     c.point_in_cam = f.point_in_cam[c.scene];

@@ -106,6 +106,10 @@ struct DetectorOptions {
   double agreement_disparity_px = 1.0;
   // Refine the pose on both rectified images.
   bool refine = true;
+  // Refine the disparity of the stereo pairs used to sub-pixel precision by patch alignment along
+  // the row (RefineStereoPairs); it fixes a far object's depth and out-of-plane rotation, which
+  // the corners' own sub-pixel positions do not.
+  bool subpixel_disparity = true;
   // Moving search window (Algorithm 2); off = always the whole frame.
   bool moving_window = true;
   // Window margin around the projected model box: fixed part, px.

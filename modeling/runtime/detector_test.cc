@@ -153,7 +153,7 @@ void ExpectAccuracy(const Summary& s, const std::string& what) {
   EXPECT_GE(s.unoccluded_found, 0.98 * s.unoccluded) << what;
   // Goal: 90 % of the occluded frames. Met on this capture (seed 11: 19/19 with the left-only
   // fallback, 17/19 without); not on larger samples (96 frames, seeds 5, 7 and 11, this model:
-  // 30, 31 and 36 of 38, 85 % in all). The misses are mostly 0.8-1.0 m away, where what the
+  // 29, 32 and 36 of 38, 85 % in all). The misses are mostly 0.8-1.0 m away, where what the
   // occluder leaves of the box is under 6000 pixels and most of the matches are wrong (README,
   // "Online detection").
   if (s.occluded > 0) {
@@ -215,8 +215,8 @@ TEST(Detector, RandomCaptureFastSiftAccuracy) {
       "median %.2f mm, rotation median %.3f deg\n",
       s.unoccluded_found, s.unoccluded, s.occluded_found, s.occluded, s.absent_found, s.absent,
       Median(s.centre_mm), Median(s.rotation_deg));
-  // Measured: 21/22 clear and 11/19 occluded frames, no false detection, medians 0.9 mm and
-  // 0.44 deg. FAST is single-scale, so SIFT on its corners is not scale invariant and the views
+  // Measured: 21/22 clear and 12/19 occluded frames, no false detection, medians 0.75 mm and
+  // 0.70 deg. FAST is single-scale, so SIFT on its corners is not scale invariant and the views
   // far from the model's orbits are missed; ORB is the detector of the accuracy goals above.
   EXPECT_GE(s.unoccluded_found, 0.9 * s.unoccluded);
   EXPECT_GE(s.occluded_found, 0.4 * s.occluded);

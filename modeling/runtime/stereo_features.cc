@@ -28,6 +28,51 @@ void RefineSubpixel(const cv::Mat& gray, std::vector<cv::Point2f>* pts) {
   }
 }
 
+// Disparity of a rectified pair to sub-pixel precision: 1D Lucas-Kanade of the right image's
+// patch along the row against the left one (7x7, zero-mean: robust to a gain offset between the
+// cameras), started from the corners' disparity. False when it does not converge or moves more
+// than 1.5 px from the start.
+bool RefineDisparity(const cv::Mat& left, const cv::Mat& right, const cv::Point2f& pl,
+                     const cv::Point2f& pr, float* disparity) {
+  constexpr int kHalf = 3, kSide = 2 * kHalf + 1;
+  if (pl.x < kHalf + 2 || pl.y < kHalf + 2 || pl.x > left.cols - kHalf - 3 ||
+      pl.y > left.rows - kHalf - 3) {
+    return false;
+  }
+  cv::Mat lp;
+  cv::getRectSubPix(left, cv::Size(kSide, kSide), pl, lp, CV_32F);
+  lp -= cv::mean(lp)[0];
+  const float d0 = pl.x - pr.x;
+  float d = d0;
+  for (int iter = 0; iter < 10; ++iter) {
+    const cv::Point2f at(pl.x - d, pl.y);
+    if (at.x < kHalf + 2 || at.x > right.cols - kHalf - 3) return false;
+    cv::Mat rp;  // One extra column each side for the gradient.
+    cv::getRectSubPix(right, cv::Size(kSide + 2, kSide), at, rp, CV_32F);
+    const double mean = cv::mean(rp(cv::Rect(1, 0, kSide, kSide)))[0];
+    double jtj = 0, jtr = 0;
+    for (int y = 0; y < kSide; ++y) {
+      const float* r = rp.ptr<float>(y);
+      const float* l = lp.ptr<float>(y);
+      for (int x = 0; x < kSide; ++x) {
+        const double gx = 0.5 * (r[x + 2] - r[x]);  // d(residual)/dd = -gx.
+        const double residual = r[x + 1] - mean - l[x];
+        jtj += gx * gx;
+        jtr += gx * residual;
+      }
+    }
+    if (jtj < 1e-6) return false;
+    const double step = jtr / jtj;  // residual(d + step) ~ residual - gx * step.
+    d += static_cast<float>(step);
+    if (std::abs(d - d0) > 1.5f) return false;
+    if (std::abs(step) < 0.01) {
+      *disparity = d;
+      return true;
+    }
+  }
+  return false;
+}
+
 // Runs `a` and `b` on OpenCV's thread pool, one worker each, and returns when both are done.
 template <typename A, typename B>
 void InParallel(const A& a, const B& b) {
@@ -311,7 +356,7 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
 
 void RefineStereoPairs(const cv::Mat& left, const cv::Mat& right, const RectifiedStereo& rect,
                        const StereoMatchOptions& o, const std::vector<int>& indices,
-                       StereoFeatures* f) {
+                       StereoFeatures* f, bool refine_disparity) {
   if (f->refined.empty()) return;
   std::vector<int> pending;
   std::vector<cv::Point2f> pl, pr;
@@ -326,6 +371,12 @@ void RefineStereoPairs(const cv::Mat& left, const cv::Mat& right, const Rectifie
   RefineSubpixel(left, &pl);
   RefineSubpixel(right, &pr);
   for (size_t k = 0; k < pending.size(); ++k) {
+    float d;
+    if (refine_disparity && RefineDisparity(left, right, pl[k], pr[k], &d)) {
+      // Both corners locate the feature; the disparity places the right one relative to the left.
+      pl[k].x = 0.5f * (pl[k].x + pr[k].x + d);
+      pr[k].x = pl[k].x - d;
+    }
     if (!WithinStereoLimits(pl[k], pr[k], rect, o)) continue;
     const int i = pending[k];
     f->left_px[i] = pl[k];

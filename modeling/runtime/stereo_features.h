@@ -89,9 +89,16 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left_rect_gray, const cv::Ma
 // Refines the pending pairs among `indices` in place (both pixels with cv::cornerSubPix, then
 // triangulated again); a pair the refinement would move out of the row or disparity limits keeps
 // its detected pixels. Pairs already refined, or nothing pending, are left as they are.
+// With `refine_disparity` the disparity is then refined to sub-pixel precision by matching the
+// image patches along the row (1D Lucas-Kanade, 7x7); the left pixel becomes the mean of the two
+// corners' positions in the left image and the right one is placed at that disparity. Each
+// corner is located independently to about a third of a pixel, so their difference, the
+// disparity, is far noisier than the patch alignment (measured on rendered views: the pairs'
+// distance to the true surface, median 3.5 mm without, 0.8 mm with).
 void RefineStereoPairs(const cv::Mat& left_rect_gray, const cv::Mat& right_rect_gray,
                        const RectifiedStereo& rectified, const StereoMatchOptions& options,
-                       const std::vector<int>& indices, StereoFeatures* features);
+                       const std::vector<int>& indices, StereoFeatures* features,
+                       bool refine_disparity = false);
 
 // Extracts the features of both images at once (one worker per image on OpenCV's thread pool;
 // the same keypoints and descriptors as two calls in a row).

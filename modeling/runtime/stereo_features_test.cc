@@ -1,5 +1,5 @@
 // Stereo-filtered features against the renderer's truth: the pairs on the object triangulate onto
-// its surface, and the bookkeeping that ties pairs to the left keypoints (left_index, the kept
+// its surface (more closely with the disparity refined by patch alignment), and the bookkeeping that ties pairs to the left keypoints (left_index, the kept
 // descriptors, every left keypoint's descriptor) is consistent.
 #include "modeling/runtime/stereo_features.h"
 
@@ -36,7 +36,7 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   fo.type = "orb+orb";
   const FeatureExtractor extractor(fo);
   const StereoMatchOptions options;
-  std::vector<double> surface_mm, refined_mm;
+  std::vector<double> surface_mm, refined_mm, aligned_mm;
   for (size_t i = 0; i < renderer.size(); ++i) {
     const SynthStereoImages images = renderer.RenderFrame(i);
     cv::Mat left, right, left_gray, right_gray, labels;
@@ -52,6 +52,10 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
     std::vector<int> every(f.size_pairs());
     for (size_t q = 0; q < every.size(); ++q) every[q] = static_cast<int>(q);
     RefineStereoPairs(left_gray, right_gray, rect, options, every, &refined);
+    // And with the disparity refined by patch alignment (the detector's default).
+    StereoFeatures aligned = f;
+    RefineStereoPairs(left_gray, right_gray, rect, options, every, &aligned,
+                      /*refine_disparity=*/true);
     ASSERT_GT(f.size_pairs(), 50u) << "frame " << i;
     // Bookkeeping: one descriptor row per left keypoint; each pair points back at its keypoint
     // and carries that keypoint's descriptor.
@@ -89,6 +93,7 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
       };
       surface_mm.push_back(surface(f.point_in_cam[q]));
       refined_mm.push_back(surface(refined.point_in_cam[q]));
+      aligned_mm.push_back(surface(aligned.point_in_cam[q]));
     }
   }
   ASSERT_GT(surface_mm.size(), 40u);
@@ -98,10 +103,11 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   };
   const double median = quantile(surface_mm, 0.5), p90 = quantile(surface_mm, 0.9);
   const double refined_median = quantile(refined_mm, 0.5), refined_p90 = quantile(refined_mm, 0.9);
+  const double aligned_median = quantile(aligned_mm, 0.5), aligned_p90 = quantile(aligned_mm, 0.9);
   std::printf(
       "%zu pairs on the object, distance to its surface: integer pixels median %.2f mm, "
-      "90th percentile %.2f mm; refined %.2f mm, %.2f mm\n",
-      surface_mm.size(), median, p90, refined_median, refined_p90);
+      "90th percentile %.2f mm; refined %.2f mm, %.2f mm; disparity aligned %.2f mm, %.2f mm\n",
+      surface_mm.size(), median, p90, refined_median, refined_p90, aligned_median, aligned_p90);
   // ORB pixels at 0.3-1.0 m: a pixel of disparity is 3-16 mm of depth there. Measured: 3.50 /
   // 11.6 mm with integer pixels and 3.52 / 11.9 mm after cv::cornerSubPix in both images, which
   // does not sharpen the depth (each image is refined on its own).
@@ -109,6 +115,10 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   EXPECT_LT(p90, 20.0);
   EXPECT_LT(refined_median, 5.0);
   EXPECT_LT(refined_p90, 20.0);
+  // The disparity aligned along the row: measured 0.79 / 4.2 mm, so at least 3x sharper.
+  EXPECT_LT(aligned_median, 1.2);
+  EXPECT_LT(aligned_p90, 7.0);
+  EXPECT_LT(aligned_median, refined_median / 3);
 }
 
 }  // namespace
