@@ -1,6 +1,7 @@
 // Stereo-filtered features against the renderer's truth: the pairs on the object triangulate onto
-// its surface (more closely with the disparity refined by patch alignment), and the bookkeeping that ties pairs to the left keypoints (left_index, the kept
-// descriptors, every left keypoint's descriptor) is consistent.
+// its surface (more closely with the disparity refined by patch alignment), and the bookkeeping
+// that ties pairs to the left keypoints (left_index, the kept descriptors, every left keypoint's
+// descriptor) is consistent.
 #include "modeling/runtime/stereo_features.h"
 
 #include <algorithm>
