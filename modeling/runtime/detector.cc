@@ -91,13 +91,21 @@ struct Correspondence {
   int scene = -1;      // Scene stereo feature.
   double weight = 1;   // Of its residuals in the refinement: 1 / (keypoint scale)^2.
   bool stereo = true;  // False: a left keypoint without a right partner (left_px only).
+  // Weight of the disparity residual (stereo pairs): weight / 2 when the disparity is the
+  // difference of the two corners, more when patch alignment measured it (AlignedDisparityWeight).
+  double disparity_weight = 0.5;
 };
 
 constexpr double kHuberPx = 1.0;
 
-// Gauss-Newton with Huber weights on the reprojection errors in both rectified images (the left
-// one only for left-only correspondences); the pose
-// update is left-multiplied (cam_from_object <- exp(delta) * cam_from_object).
+// Gauss-Newton with Huber weights on the reprojection errors; the pose update is left-multiplied
+// (cam_from_object <- exp(delta) * cam_from_object). A left-only correspondence contributes its
+// left pixel. A stereo pair contributes what the two images measure: the midpoint of its two
+// pixels and its row (weight 2 * weight: two corners), and its disparity (disparity_weight). For
+// corners located independently in each image this is the same cost as both reprojection errors;
+// a disparity measured by patch alignment is far more precise than the corners' positions (a
+// coarse-scale ORB corner is off by 1-3 px, in both images alike), and weighting it as such lets
+// the depths fix the out-of-plane rotation of a far or one-face view.
 void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& use,
                 const StereoPinhole& cam, Eigen::Matrix3d* R, Eigen::Vector3d* t,
                 Eigen::Matrix<double, 6, 6>* information = nullptr) {
@@ -110,20 +118,35 @@ void RefinePose(const std::vector<Correspondence>& c, const std::vector<int>& us
       Eigen::Matrix<double, 3, 6> dp;
       dp.leftCols<3>().setIdentity();
       dp.rightCols<3>() = -Skew(p);
-      for (int side = 0; side < (c[i].stereo ? 2 : 1); ++side) {
-        const Eigen::Vector3d q = side == 0 ? p : Eigen::Vector3d(p.x() - cam.b, p.y(), p.z());
-        const Eigen::Vector2d r =
-            (side == 0 ? cam.Left(p) : cam.Right(p)) - (side == 0 ? c[i].left_px : c[i].right_px);
-        Eigen::Matrix<double, 2, 3> duv;
-        const double iz = 1.0 / q.z();
-        duv << cam.f * iz, 0, -cam.f * q.x() * iz * iz, 0, cam.f * iz, -cam.f * q.y() * iz * iz;
-        const Eigen::Matrix<double, 2, 6> J = duv * dp;
+      const double iz = 1.0 / p.z();
+      // d(left pixel)/dp; the right pixel's differs only in u: -f (x - b) / z^2 for -f x / z^2.
+      Eigen::Matrix<double, 2, 3> duv;
+      duv << cam.f * iz, 0, -cam.f * p.x() * iz * iz, 0, cam.f * iz, -cam.f * p.y() * iz * iz;
+      auto add = [&](const auto& J, const auto& r, double weight) {
         const double n = r.norm();
-        const double huber = kHuberPx / std::sqrt(c[i].weight);  // In units of the point's scale.
+        const double huber = kHuberPx / std::sqrt(weight);  // In units of the residual's noise.
         const double w = n <= huber ? 1.0 : huber / n;
-        H += c[i].weight * w * J.transpose() * J;
-        g += c[i].weight * w * J.transpose() * r;
+        H += weight * w * J.transpose() * J;
+        g += weight * w * J.transpose() * r;
+      };
+      const Eigen::Vector2d left = cam.Left(p);
+      if (!c[i].stereo) {
+        add(Eigen::Matrix<double, 2, 6>(duv * dp), Eigen::Vector2d(left - c[i].left_px),
+            c[i].weight);
+        continue;
       }
+      // Disparity f b / z: d/dp = (0, 0, -f b / z^2).
+      const double disparity = cam.f * cam.b * iz;
+      const Eigen::Matrix<double, 1, 3> dd(0, 0, -disparity * iz);
+      Eigen::Matrix<double, 2, 3> dmid = duv;
+      dmid(0, 2) -= 0.5 * dd(0, 2);
+      const Eigen::Vector2d mid(left.x() - 0.5 * disparity, left.y());
+      const Eigen::Vector2d observed_mid = 0.5 * (c[i].left_px + c[i].right_px);
+      add(Eigen::Matrix<double, 2, 6>(dmid * dp), Eigen::Vector2d(mid - observed_mid),
+          2 * c[i].weight);
+      add(Eigen::Matrix<double, 1, 6>(dd * dp),
+          Eigen::Matrix<double, 1, 1>(disparity - (c[i].left_px.x() - c[i].right_px.x())),
+          c[i].disparity_weight);
     }
     if (information) *information = H;
     const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
@@ -312,6 +335,20 @@ double ScaleWeight(const StereoFeatures& f, int q, double base_size) {
   return q < static_cast<int>(f.size.size()) ? ScaleWeight(f.size[q], base_size) : 1.0;
 }
 
+// The pixels, stereo point and weights of scene stereo pair q in `c`; `aligned_weight` is the
+// disparity weight of a pair whose disparity patch alignment measured.
+void TakePair(const StereoFeatures& f, int q, double base_size, double aligned_weight,
+              Correspondence* c) {
+  c->scene = q;
+  c->stereo = true;
+  c->point_in_cam = f.point_in_cam[q];
+  c->left_px = {f.left_px[q].x, f.left_px[q].y};
+  c->right_px = {f.right_px[q].x, f.right_px[q].y};
+  c->weight = ScaleWeight(f, q, base_size);
+  const bool aligned = !f.refined.empty() && f.refined[q] == 2;
+  c->disparity_weight = aligned ? aligned_weight : 0.5 * c->weight;
+}
+
 // Brute-force Hamming matching of binary descriptors (`words` 64-bit words per row): for each
 // query its nearest model row and the nearest distance among rows of OTHER model points (for the
 // ratio test). About ten times faster than cv::BFMatcher::knnMatch on 32-byte descriptors with a
@@ -395,6 +432,7 @@ bool DetectorOptions::Check(std::string* error) const {
     return fail("detect.pnp_confidence must be in (0, 1)");
   }
   if (pnp_iterations < 1) return fail("detect.pnp_iterations must be at least 1");
+  if (!(disparity_noise_px > 0)) return fail("detect.disparity_noise_px must be positive");
   if (std::find(PnpMethodNames().begin(), PnpMethodNames().end(), pnp_method) ==
       PnpMethodNames().end()) {
     return fail("detect.pnp_method: unknown method '" + pnp_method + "'");
@@ -481,6 +519,9 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.refine", &refine, "Refine the pose on both rectified images");
   r->Add("detect.subpixel_disparity", &subpixel_disparity,
          "Refine the matched stereo pairs' disparity by patch alignment along the row");
+  r->Add("detect.disparity_noise_px", &disparity_noise_px,
+         "Noise of a patch-aligned disparity in the pose refinement, px")
+      .Range(0.01, 5);
   r->Add("detect.moving_window", &moving_window, "Moving search window after a detection");
   r->Add("detect.window_margin_px", &window_margin_px, "Window margin: fixed part, px").Min(0);
   r->Add("detect.window_margin_ratio", &window_margin_ratio,
@@ -578,6 +619,12 @@ struct Detector::Impl {
   // model point): model point -> (descriptor distance, query row), the closest query per point.
   std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
                                                          const cv::Mat& descriptors) const;
+  // Disparity weight of a pair whose disparity patch alignment measured (RefinePose's weights
+  // are relative to 0.5 px of keypoint noise at the base scale).
+  double AlignedDisparityWeight() const {
+    const double ratio = 0.5 / options.disparity_noise_px;
+    return ratio * ratio;
+  }
   // 3D agreement of a stereo point with a posed model point: a fixed part plus the depth
   // uncertainty of `agreement_disparity_px` at depth z.
   double AgreementTolerance(double z) const {
@@ -948,12 +995,8 @@ Detection Detector::Impl::DetectModel(
       const int q = match.second;
       Correspondence c;
       c.point_in_object = model.points_in_object[point].cast<double>();
-      c.point_in_cam = f.point_in_cam[q];
-      c.left_px = {f.left_px[q].x, f.left_px[q].y};
-      c.right_px = {f.right_px[q].x, f.right_px[q].y};
       c.point = point;
-      c.scene = q;
-      c.weight = ScaleWeight(f, q, s.base_size);
+      TakePair(f, q, s.base_size, AlignedDisparityWeight(), &c);
       corr.push_back(c);
     }
     if (pair_matches) *pair_matches = std::move(best_for_point);
@@ -966,11 +1009,7 @@ Detection Detector::Impl::DetectModel(
     for (const Correspondence& c : *cs) scene.push_back(c.scene);
     RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, scene, &f,
                       options.subpixel_disparity);
-    for (Correspondence& c : *cs) {
-      c.point_in_cam = f.point_in_cam[c.scene];
-      c.left_px = {f.left_px[c.scene].x, f.left_px[c.scene].y};
-      c.right_px = {f.right_px[c.scene].x, f.right_px[c.scene].y};
-    }
+    for (Correspondence& c : *cs) TakePair(f, c.scene, s.base_size, AlignedDisparityWeight(), &c);
   };
   refine_pixels(&corr);
   det.matches = static_cast<int>(corr.size());
@@ -1192,10 +1231,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
   RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, pairs, &f,
                     options.subpixel_disparity);
   for (Correspondence& c : corr) {
-    if (!c.stereo) continue;
-    c.point_in_cam = f.point_in_cam[c.scene];
-    c.left_px = {f.left_px[c.scene].x, f.left_px[c.scene].y};
-    c.right_px = {f.right_px[c.scene].x, f.right_px[c.scene].y};
+    if (c.stereo) TakePair(f, c.scene, s.base_size, AlignedDisparityWeight(), &c);
   }
   det.matches = static_cast<int>(corr.size());
   det.time.matching_ms = clock.ElapsedMs();
@@ -1348,12 +1384,8 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
     const int q = match.second;
     Correspondence c;
     c.point_in_object = model.points_in_object[point].cast<double>();
-    c.point_in_cam = f.point_in_cam[q];
-    c.left_px = {f.left_px[q].x, f.left_px[q].y};
-    c.right_px = {f.right_px[q].x, f.right_px[q].y};
     c.point = static_cast<uint32_t>(point);
-    c.scene = q;
-    c.weight = ScaleWeight(f, q, s.base_size);
+    TakePair(f, q, s.base_size, AlignedDisparityWeight(), &c);
     scene_used[q] = 1;
     out.push_back(c);
   }

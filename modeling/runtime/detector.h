@@ -19,9 +19,11 @@
 //      uncertainty); random matches on clutter pass the reprojection test by chance far more
 //      often than this check, which is what rejects false detections,
 //   6. Gauss-Newton refinement (Huber-weighted, residuals weighted by 1 / keypoint scale^2) of
-//      the pose on the reprojection error in BOTH rectified images, the inliers collected again
-//      from every match and the pose refined once more; then guided matching: every model point
-//      is projected and matched to the scene stereo features within `guided_radius_px` that
+//      the pose on the reprojection error in BOTH rectified images (as each pair's midpoint, row
+//      and disparity: the disparity, refined by patch alignment along the row, is five times
+//      more precise than the corners and weighted so, `disparity_noise_px`), the inliers collected
+//      again from every match and the pose refined once more; then guided matching: every model
+//      point is projected and matched to the scene stereo features within `guided_radius_px` that
 //      agree in 3D (descriptor distance below a bound, one feature per point), which recovers
 //      the matches the ratio test dropped, and the pose is refined on the larger set,
 //   7. found when the hypothesis kept `min_hypothesis_inliers` after its refinement, the final
@@ -110,6 +112,11 @@ struct DetectorOptions {
   // the row (RefineStereoPairs); it fixes a far object's depth and out-of-plane rotation, which
   // the corners' own sub-pixel positions do not.
   bool subpixel_disparity = true;
+  // 1-sigma noise of such a disparity in the pose refinement, px (keypoints: 0.5 px at the base
+  // scale, more at coarser ones). Measured against rendered truth (runtime_stereo_features_test):
+  // 0.14 px aligned, 0.71 px as the difference of two corners. On 3 x 96 random views, 0.4 /
+  // 0.25 / 0.15 / 0.1 px gave 4 / 2 / 1 / 1 poses more than 5 deg off.
+  double disparity_noise_px = 0.15;
   // Moving search window (Algorithm 2); off = always the whole frame.
   bool moving_window = true;
   // Window margin around the projected model box: fixed part, px.

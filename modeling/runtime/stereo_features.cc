@@ -372,13 +372,16 @@ void RefineStereoPairs(const cv::Mat& left, const cv::Mat& right, const Rectifie
   RefineSubpixel(right, &pr);
   for (size_t k = 0; k < pending.size(); ++k) {
     float d;
+    bool aligned = false;
     if (refine_disparity && RefineDisparity(left, right, pl[k], pr[k], &d)) {
       // Both corners locate the feature; the disparity places the right one relative to the left.
       pl[k].x = 0.5f * (pl[k].x + pr[k].x + d);
       pr[k].x = pl[k].x - d;
+      aligned = true;
     }
     if (!WithinStereoLimits(pl[k], pr[k], rect, o)) continue;
     const int i = pending[k];
+    if (aligned) f->refined[i] = 2;
     f->left_px[i] = pl[k];
     f->right_px[i] = pr[k];
     f->point_in_cam[i] = Triangulate(pl[k], pr[k], rect);

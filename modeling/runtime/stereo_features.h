@@ -58,7 +58,8 @@ struct StereoFeatures {
   cv::Mat left_keypoint_descriptors;         // Their descriptors, one row per left keypoint.
   std::vector<int> left_index;               // Per pair: its row in left_keypoints.
   // Sub-pixel refinement left for later (ComputeStereoFeatures with `defer_subpixel`): one flag
-  // per pair, 1 once RefineStereoPairs refined it. Empty when nothing is pending.
+  // per pair, 1 once RefineStereoPairs refined it, 2 when its disparity was also aligned
+  // (`refine_disparity`). Empty when nothing is pending.
   std::vector<uint8_t> refined;
 
   size_t size_pairs() const { return left_px.size(); }

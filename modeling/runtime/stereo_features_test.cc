@@ -5,6 +5,7 @@
 #include "modeling/runtime/stereo_features.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -18,6 +19,27 @@
 
 namespace aerograsp {
 namespace {
+
+// Depth (rectified left camera) where the ray through left pixel `px` enters the box, or 0.
+double TrueDepth(const SynthObject& box, const Eigen::Matrix4d& object_from_rect,
+                 const RectifiedStereo& rect, const cv::Point2f& px) {
+  const Eigen::Vector3d dir_in_rect((px.x - rect.cx) / rect.f, (px.y - rect.cy) / rect.f, 1.0);
+  const Eigen::Vector3d origin = object_from_rect.block<3, 1>(0, 3);
+  const Eigen::Vector3d dir = object_from_rect.block<3, 3>(0, 0) * dir_in_rect;
+  const Eigen::Vector3d lo = box.Centre() - 0.5 * box.size_m, hi = box.Centre() + 0.5 * box.size_m;
+  double enter = 0, leave = 1e9;  // Slabs, in units of dir (= rectified depth).
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(dir[a]) < 1e-12) {
+      if (origin[a] < lo[a] || origin[a] > hi[a]) return 0;
+      continue;
+    }
+    double t0 = (lo[a] - origin[a]) / dir[a], t1 = (hi[a] - origin[a]) / dir[a];
+    if (t0 > t1) std::swap(t0, t1);
+    enter = std::max(enter, t0);
+    leave = std::min(leave, t1);
+  }
+  return enter < leave ? enter : 0;
+}
 
 TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   SynthOptions so;
@@ -38,6 +60,7 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   const FeatureExtractor extractor(fo);
   const StereoMatchOptions options;
   std::vector<double> surface_mm, refined_mm, aligned_mm;
+  std::vector<double> refined_disparity_px, aligned_disparity_px;
   for (size_t i = 0; i < renderer.size(); ++i) {
     const SynthStereoImages images = renderer.RenderFrame(i);
     cv::Mat left, right, left_gray, right_gray, labels;
@@ -95,6 +118,15 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
       surface_mm.push_back(surface(f.point_in_cam[q]));
       refined_mm.push_back(surface(refined.point_in_cam[q]));
       aligned_mm.push_back(surface(aligned.point_in_cam[q]));
+      // Disparity against the true depth at the pair's left pixel.
+      const double fb = rect.f * rect.baseline_m;
+      for (const auto& [features, errors] :
+           {std::make_pair(&refined, &refined_disparity_px),
+            std::make_pair(&aligned, &aligned_disparity_px)}) {
+        const double z = TrueDepth(renderer.object(), object_from_rect, rect, features->left_px[q]);
+        if (z <= 0) continue;
+        errors->push_back(features->left_px[q].x - features->right_px[q].x - fb / z);
+      }
     }
   }
   ASSERT_GT(surface_mm.size(), 40u);
@@ -116,10 +148,27 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   EXPECT_LT(p90, 20.0);
   EXPECT_LT(refined_median, 5.0);
   EXPECT_LT(refined_p90, 20.0);
+  // Disparity error: 1.4826 x the median absolute deviation (a robust sigma).
+  auto sigma = [&](const std::vector<double>& e) {
+    const double centre = quantile(e, 0.5);
+    std::vector<double> deviation;
+    for (double x : e) deviation.push_back(std::abs(x - centre));
+    return 1.4826 * quantile(deviation, 0.5);
+  };
+  ASSERT_GT(aligned_disparity_px.size(), 40u);
+  const double refined_sigma = sigma(refined_disparity_px);
+  const double aligned_sigma = sigma(aligned_disparity_px);
+  std::printf("disparity error (robust sigma): corners %.3f px, aligned %.3f px (median %.3f px)\n",
+              refined_sigma, aligned_sigma, quantile(aligned_disparity_px, 0.5));
   // The disparity aligned along the row: measured 0.79 / 4.2 mm, so at least 3x sharper.
   EXPECT_LT(aligned_median, 1.2);
   EXPECT_LT(aligned_p90, 7.0);
   EXPECT_LT(aligned_median, refined_median / 3);
+  // Measured: 0.71 px from the corners (two corners of 0.5 px each: 0.71), 0.14 px aligned; the
+  // detector's refinement weights aligned disparities by that (detect.disparity_noise_px).
+  EXPECT_LT(aligned_sigma, 0.25);
+  EXPECT_LT(aligned_sigma, refined_sigma / 3);
+  EXPECT_LT(std::abs(quantile(aligned_disparity_px, 0.5)), 0.1);  // No bias.
 }
 
 }  // namespace
