@@ -102,8 +102,11 @@ struct DetectorOptions {
   int min_hypothesis_inliers = 5;
   // Fewest RANSAC inliers that must also agree in 3D with their stereo points (fraction).
   double min_agreement_ratio = 0.5;
-  // 3D-3D agreement: fixed part of the tolerance, m.
-  double agreement_m = 0.01;
+  // 3D-3D agreement: fixed part of the tolerance, m. With the disparities aligned, 4-8 mm found
+  // the same frames of 3 x 96 random views as 10 mm, and the one pose more than 5 deg off there
+  // (10 inliers in a 10 px strip of one face, one of them 7 mm off in depth) came out 3.6 deg
+  // off (that pair dropped, one on a second face taken instead).
+  double agreement_m = 0.006;
   // 3D-3D agreement: disparity uncertainty converted to depth at each point's distance, px.
   double agreement_disparity_px = 1.0;
   // Refine the pose on both rectified images.
