@@ -470,6 +470,9 @@ bool DetectorOptions::Check(std::string* error) const {
   if (!(left_only_max_rotation_std_deg > 0)) {
     return fail("detect.left_only_max_rotation_std_deg must be positive");
   }
+  if (!(left_only_max_influence_deg > 0)) {
+    return fail("detect.left_only_max_influence_deg must be positive");
+  }
   if (!(left_only_min_ambiguity_gain >= 0)) {
     return fail("detect.left_only_min_ambiguity_gain must be >= 0");
   }
@@ -555,6 +558,9 @@ void DetectorOptions::Register(OptionRegistry* r) {
       .Min(1);
   r->Add("detect.left_only_max_rotation_std_deg", &left_only_max_rotation_std_deg,
          "Left-only fallback: largest 1-sigma rotation uncertainty, degrees");
+  r->Add("detect.left_only_max_influence_deg", &left_only_max_influence_deg,
+         "Left-only fallback: largest rotation of the pose refined without any one inlier, deg")
+      .Range(0.1, 180);
   r->Add("detect.left_only_min_ambiguity_gain", &left_only_min_ambiguity_gain,
          "Left-only fallback: least extra squared error of the mirrored planar pose, in units of "
          "the pose's mean squared residual")
@@ -1288,6 +1294,17 @@ Detection Detector::Impl::DetectModelLeftOnly(
                       disagreeing <= (1 - options.min_agreement_ratio) * stereo_checked);
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
   if (accept) RefinePose(corr, use, pinhole, &R, &t, &information);
+  // No single correspondence may decide the pose: refined without any one inlier, the pose must
+  // stay within left_only_max_influence_deg.
+  for (size_t k = 0; accept && k < use.size(); ++k) {
+    std::vector<int> rest = use;
+    rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(k));
+    Eigen::Matrix3d R2 = R;
+    Eigen::Vector3d t2 = t;
+    RefinePose(corr, rest, pinhole, &R2, &t2);
+    const double angle = Eigen::AngleAxisd(R2 * R.transpose()).angle() * 180 / M_PI;
+    if (angle > options.left_only_max_influence_deg) accept = false;
+  }
   // The planar ambiguity: IPPE's two poses of the inliers as a plane, each refined on the same
   // inliers; a different pose that explains them nearly as well makes this one a guess.
   if (accept) {

@@ -35,7 +35,8 @@
 //      ones for stereo pairs), and stricter tests since few stereo points check the pose: more
 //      inliers, the stereo pairs among them agreeing in 3D, a small rotation uncertainty, and the
 //      planar pose ambiguity resolved (IPPE's mirrored pose of the inliers, refined, must explain
-//      them clearly worse),
+//      them clearly worse), and no single inlier deciding the pose (refined without any one of
+//      them, it must stay within `left_only_max_influence_deg`),
 //   9. after a detection the next search window is the projected model bounding box plus a
 //      margin that grows with the image motion (optionally shifted by the predicted motion);
 //      when the object is lost the window widens back to the whole frame.
@@ -162,6 +163,11 @@ struct DetectorOptions {
   int left_only_iterations = 700;
   // Left-only fallback: largest 1-sigma rotation uncertainty, degrees.
   double left_only_max_rotation_std_deg = 1.5;
+  // Left-only fallback: largest rotation of the pose refined without any one of its inliers,
+  // degrees (no single match may decide a pose that few or no stereo points check). Measured on
+  // 5 x 96 random views: at most 2.4 deg for the 22 left-only poses within 5 deg of the truth;
+  // 5.5 deg for the one 36 mm / 5.9 deg off (15 inliers, one of them a wrong match 10 px off).
+  double left_only_max_influence_deg = 3;
   // Left-only fallback, the planar ambiguity: the mirrored planar pose of the inliers (IPPE's
   // other solution, refined) must leave a squared reprojection error larger by at least this
   // many times the pose's mean squared residual (a likelihood-ratio test: about chi-square units
