@@ -548,6 +548,8 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.left_only", &left_only,
          "When the stereo pairs do not find the object, also match the left keypoints without a "
          "right partner (what a near occluder hides from the right camera)");
+  r->Add("detect.right_only", &right_only,
+         "When the left-only fallback fails too, the same with the right image's keypoints");
   r->Add("detect.left_only_min_inliers", &left_only_min_inliers,
          "Left-only fallback: fewest final inliers")
       .Min(6);
@@ -615,12 +617,13 @@ struct Detector::Impl {
   Detection DetectModel(size_t m, StereoFeatures& features, const cv::Mat& left_rect,
                         const cv::Mat& right_rect,
                         std::map<uint32_t, std::pair<float, int>>* pair_matches = nullptr) const;
-  // The left-only fallback (DetectorOptions::left_only): every left keypoint matched, stereo
-  // pair or not.
-  // pair with `pair_matches` from DetectModel (only the other left keypoints are matched again).
-  Detection DetectModelLeftOnly(
-      size_t m, StereoFeatures& features, const cv::Mat& left_rect, const cv::Mat& right_rect,
-      const std::map<uint32_t, std::pair<float, int>>& pair_matches) const;
+  // The one-camera fallback (DetectorOptions::left_only, right_only): every keypoint of the left
+  // (or the right) image matched, stereo pair or not, with `pair_matches` from DetectModel (only
+  // the keypoints without a partner are matched again; DetectModel refined those pairs).
+  // Reads `features` only, so the two cameras' fallbacks may run at once.
+  Detection DetectModelOneCamera(size_t m, const StereoFeatures& features,
+                                 const std::map<uint32_t, std::pair<float, int>>& pair_matches,
+                                 bool right_camera) const;
   // Scene-to-model matching of `descriptors` (ratio test against the best descriptor of another
   // model point): model point -> (descriptor distance, query row), the closest query per point.
   std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
@@ -644,8 +647,11 @@ struct Detector::Impl {
   // The correspondences of `cs` that the pose R, t explains: the left reprojection within
   // pnp_reprojection_px and, for a stereo pair, the right one too and its 3D point agreeing
   // (`disagreeing`, optional: the stereo pairs that pass in the left image only).
+  // `cam`: the rig seen from the camera the correspondences' left_px are in (default the left).
   std::vector<int> CollectInliers(const std::vector<Correspondence>& cs, const Eigen::Matrix3d& R,
-                                  const Eigen::Vector3d& t, int* disagreeing = nullptr) const {
+                                  const Eigen::Vector3d& t, int* disagreeing = nullptr,
+                                  const StereoPinhole* cam = nullptr) const {
+    const StereoPinhole& pinhole = cam ? *cam : this->pinhole;
     const double thr = options.pnp_reprojection_px;
     std::vector<int> in;
     if (disagreeing) *disagreeing = 0;
@@ -663,11 +669,18 @@ struct Detector::Impl {
   }
   // Fills the pose, its uncertainty (from the refinement's `information`), the inliers and the
   // grasps of `det` from the final pose R, t and inliers `use` of `corr`; found when `accept` and
-  // the rotation uncertainty is at most `max_rotation_std_deg`.
+  // the rotation uncertainty is at most `max_rotation_std_deg`. With `right_camera` the pose and
+  // the correspondences are those of the right-camera fallback (RightCamera()).
   void Conclude(size_t m, const std::vector<Correspondence>& corr, const std::vector<int>& use,
                 const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                 const Eigen::Matrix<double, 6, 6>& information, bool accept,
-                double max_rotation_std_deg, Detection* det) const;
+                double max_rotation_std_deg, Detection* det, bool right_camera = false) const;
+  // The rig seen from the rectified right camera: the left camera at -baseline along x.
+  StereoPinhole RightCamera() const {
+    StereoPinhole cam = pinhole;
+    cam.b = -pinhole.b;
+    return cam;
+  }
   std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
@@ -876,22 +889,44 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       }
       std::map<uint32_t, std::pair<float, int>> pair_matches;
       Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect, &pair_matches);
-      if (!det.found && d.options.left_only && last) {
-        Detection left =
-            d.DetectModelLeftOnly(m, it->second.features, left_rect, right_rect, pair_matches);
-        if (left.found) {
-          left.candidates = det.candidates;
-          left.stereo_features = det.stereo_features;
-          left.candidate_px = std::move(det.candidate_px);
-          left.candidate_size = std::move(det.candidate_size);
-          left.stereo_px = std::move(det.stereo_px);
-          left.time.matching_ms += det.time.matching_ms;
-          left.time.pnp_ms += det.time.pnp_ms;
-          det = std::move(left);
+      const bool use_left = d.options.left_only, use_right = d.options.right_only;
+      if (!det.found && last && (use_left || use_right)) {
+        // The left and the right camera's fallbacks, at once when both run and the matcher is
+        // the built-in one (an OpenCV matcher is not safe to share between threads).
+        Detection one[2];
+        auto run_one = [&](int k) {
+          one[k] = d.DetectModelOneCamera(m, it->second.features, pair_matches, k == 1);
+        };
+        if (use_left && use_right && s.hamming_words > 0) {
+          cv::parallel_for_(
+              cv::Range(0, 2),
+              [&](const cv::Range& r) {
+                for (int k = r.start; k < r.end; ++k) run_one(k);
+              },
+              2);
         } else {
-          det.time.matching_ms += left.time.matching_ms;
-          det.time.pnp_ms += left.time.pnp_ms;
+          if (use_left) run_one(0);
+          if (use_right && !one[0].found) run_one(1);
         }
+        Detection* found = one[0].found ? &one[0] : one[1].found ? &one[1] : nullptr;
+        // Wall time: the longer of the two when they ran at once, their sum otherwise.
+        const bool together = use_left && use_right && s.hamming_words > 0;
+        const double matching_ms = together
+                                       ? std::max(one[0].time.matching_ms, one[1].time.matching_ms)
+                                       : one[0].time.matching_ms + one[1].time.matching_ms;
+        const double pnp_ms = together ? std::max(one[0].time.pnp_ms, one[1].time.pnp_ms)
+                                       : one[0].time.pnp_ms + one[1].time.pnp_ms;
+        if (found) {
+          found->candidates = det.candidates;
+          found->stereo_features = det.stereo_features;
+          found->candidate_px = std::move(det.candidate_px);
+          found->candidate_size = std::move(det.candidate_size);
+          found->stereo_px = std::move(det.stereo_px);
+          found->time = det.time;
+          det = std::move(*found);
+        }
+        det.time.matching_ms += matching_ms;
+        det.time.pnp_ms += pnp_ms;
       }
       det.window = window;
       if (computed) {
@@ -1137,8 +1172,10 @@ void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
                               const std::vector<int>& use, const Eigen::Matrix3d& R,
                               const Eigen::Vector3d& t,
                               const Eigen::Matrix<double, 6, 6>& information, bool accept,
-                              double max_rotation_std_deg, Detection* det) const {
+                              double max_rotation_std_deg, Detection* det,
+                              bool right_camera) const {
   const Model& model = models[m];
+  const StereoPinhole cam = right_camera ? RightCamera() : pinhole;
   {
     // 1-sigma pose uncertainty for 0.5 px of keypoint noise: the largest axis of the rotation
     // and translation blocks of the inverse information.
@@ -1161,13 +1198,20 @@ void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
   det->inlier_px.clear();
   for (int i : use) {
     det->stereo_inliers += corr[i].stereo ? 1 : 0;
-    error_sum += (pinhole.Left(R * corr[i].point_in_object + t) - corr[i].left_px).norm();
-    det->inlier_px.emplace_back(static_cast<float>(corr[i].left_px.x()),
-                                static_cast<float>(corr[i].left_px.y()));
+    const Eigen::Vector3d p = R * corr[i].point_in_object + t;
+    error_sum += (cam.Left(p) - corr[i].left_px).norm();
+    // Drawn in the left image: a right-camera keypoint without a left partner where the pose
+    // projects it.
+    const Eigen::Vector2d drawn = !right_camera    ? corr[i].left_px
+                                  : corr[i].stereo ? corr[i].right_px
+                                                   : cam.Right(p);
+    det->inlier_px.emplace_back(static_cast<float>(drawn.x()), static_cast<float>(drawn.y()));
   }
   det->reprojection_error_px = use.empty() ? 0 : error_sum / use.size();
   det->found = accept && det->rotation_std_deg <= max_rotation_std_deg;
-  det->left_rect_from_object = Pose(R, t);
+  // The right camera's pose moved to the left camera (p_left = p_right + (baseline, 0, 0)).
+  det->left_rect_from_object =
+      Pose(R, right_camera ? Eigen::Vector3d(t - Eigen::Vector3d(cam.b, 0, 0)) : t);
   det->camera_from_object = left_from_left_rect * det->left_rect_from_object;
   det->grasps.clear();
   if (det->found) {
@@ -1184,21 +1228,28 @@ void Detector::Impl::Conclude(size_t m, const std::vector<Correspondence>& corr,
   }
 }
 
-Detection Detector::Impl::DetectModelLeftOnly(
-    size_t m, StereoFeatures& f, const cv::Mat& left_rect, const cv::Mat& right_rect,
-    const std::map<uint32_t, std::pair<float, int>>& pair_matches) const {
+Detection Detector::Impl::DetectModelOneCamera(
+    size_t m, const StereoFeatures& f,
+    const std::map<uint32_t, std::pair<float, int>>& pair_matches, bool right_camera) const {
   const Model& model = models[m];
   const ModelState& s = states[m];
   Detection det;
   det.model = model.name;
-  det.left_only = true;
+  det.left_only = !right_camera;
+  det.right_only = right_camera;
+  // This camera's keypoints, and the rig seen from it.
+  const std::vector<cv::KeyPoint>& keypoints = right_camera ? f.right_keypoints : f.left_keypoints;
+  const cv::Mat& descriptors =
+      right_camera ? f.right_keypoint_descriptors : f.left_keypoint_descriptors;
+  const std::vector<int>& index = right_camera ? f.right_index : f.left_index;
+  const StereoPinhole cam = right_camera ? RightCamera() : pinhole;
   Stopwatch clock;
   const int min_inliers = std::max(options.min_inliers, options.left_only_min_inliers);
-  const int n = static_cast<int>(f.left_keypoints.size());
-  if (f.left_keypoint_descriptors.rows != n) return det;
+  const int n = static_cast<int>(keypoints.size());
+  if (descriptors.rows != n) return det;
   std::vector<int> pair_of(static_cast<size_t>(n), -1);
-  for (size_t q = 0; q < f.left_index.size() && q < f.size_pairs(); ++q) {
-    pair_of[static_cast<size_t>(f.left_index[q])] = static_cast<int>(q);
+  for (size_t q = 0; q < index.size() && q < f.size_pairs(); ++q) {
+    pair_of[static_cast<size_t>(index[q])] = static_cast<int>(q);
   }
   // The pairs were matched already: match the other left keypoints, then keep the closest left
   // keypoint per model point of both (the same as matching every left keypoint at once).
@@ -1207,11 +1258,11 @@ Detection Detector::Impl::DetectModelLeftOnly(
   for (int k = 0; k < n; ++k) {
     if (pair_of[static_cast<size_t>(k)] >= 0) continue;
     unpaired.push_back(k);
-    unpaired_descriptors.push_back(f.left_keypoint_descriptors.row(k));
+    unpaired_descriptors.push_back(descriptors.row(k));
   }
   std::map<uint32_t, std::pair<float, int>> best;  // point -> (distance, left keypoint)
   for (const auto& [point, match] : pair_matches) {
-    best[point] = {match.first, f.left_index[static_cast<size_t>(match.second)]};
+    best[point] = {match.first, index[static_cast<size_t>(match.second)]};
   }
   for (const auto& [point, match] : MatchToModel(m, unpaired_descriptors)) {
     const int k = unpaired[static_cast<size_t>(match.second)];
@@ -1219,9 +1270,8 @@ Detection Detector::Impl::DetectModelLeftOnly(
     if (!inserted && match.first < it->second.first) it->second = {match.first, k};
   }
   std::vector<Correspondence> corr;
-  std::vector<int> pairs;
   for (const auto& [point, match] : best) {
-    const cv::KeyPoint& kp = f.left_keypoints[static_cast<size_t>(match.second)];
+    const cv::KeyPoint& kp = keypoints[static_cast<size_t>(match.second)];
     Correspondence c;
     c.point_in_object = model.points_in_object[point].cast<double>();
     c.point_in_cam.setZero();
@@ -1231,13 +1281,15 @@ Detection Detector::Impl::DetectModelLeftOnly(
     c.scene = pair_of[static_cast<size_t>(match.second)];
     c.stereo = c.scene >= 0;
     c.weight = ScaleWeight(kp.size, s.base_size);
-    if (c.stereo) pairs.push_back(c.scene);
     corr.push_back(c);
   }
-  RefineStereoPairs(left_rect, right_rect, rectified, stereo_options, pairs, &f,
-                    options.subpixel_disparity);
   for (Correspondence& c : corr) {
-    if (c.stereo) TakePair(f, c.scene, s.base_size, AlignedDisparityWeight(), &c);
+    if (!c.stereo) continue;
+    TakePair(f, c.scene, s.base_size, AlignedDisparityWeight(), &c);
+    if (right_camera) {  // This camera's pixel first, its stereo point in its frame.
+      std::swap(c.left_px, c.right_px);
+      c.point_in_cam.x() -= pinhole.b;
+    }
   }
   det.matches = static_cast<int>(corr.size());
   det.time.matching_ms = clock.ElapsedMs();
@@ -1251,7 +1303,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
   // `disagreeing`: the stereo pairs that reproject in the left image only.
   int disagreeing = 0;
   auto collect = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    return CollectInliers(corr, R, t, &disagreeing);
+    return CollectInliers(corr, R, t, &disagreeing, &cam);
   };
   // Sum of squared reprojection errors of the inliers `use` (left image, and right for stereo
   // pairs) and their number.
@@ -1261,10 +1313,10 @@ Detection Detector::Impl::DetectModelLeftOnly(
     *count = 0;
     for (int i : use) {
       const Eigen::Vector3d p = R * corr[i].point_in_object + t;
-      sum += (pinhole.Left(p) - corr[i].left_px).squaredNorm();
+      sum += (cam.Left(p) - corr[i].left_px).squaredNorm();
       ++*count;
       if (corr[i].stereo) {
-        sum += (pinhole.Right(p) - corr[i].right_px).squaredNorm();
+        sum += (cam.Right(p) - corr[i].right_px).squaredNorm();
         ++*count;
       }
     }
@@ -1282,7 +1334,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
   if (!ok || det.ransac_inliers < min_inliers) return done();
   std::vector<int> use = collect(R, t);
   for (int round = 0; round < 3 && static_cast<int>(use.size()) >= min_inliers; ++round) {
-    RefinePose(corr, use, pinhole, &R, &t);
+    RefinePose(corr, use, cam, &R, &t);
     use = collect(R, t);
   }
   const int stereo_checked =
@@ -1293,7 +1345,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
   accept = accept && (stereo_checked < 3 ||
                       disagreeing <= (1 - options.min_agreement_ratio) * stereo_checked);
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
-  if (accept) RefinePose(corr, use, pinhole, &R, &t, &information);
+  if (accept) RefinePose(corr, use, cam, &R, &t, &information);
   // No single correspondence may decide the pose: refined without any one inlier, the pose must
   // stay within left_only_max_influence_deg.
   for (size_t k = 0; accept && k < use.size(); ++k) {
@@ -1301,7 +1353,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
     rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(k));
     Eigen::Matrix3d R2 = R;
     Eigen::Vector3d t2 = t;
-    RefinePose(corr, rest, pinhole, &R2, &t2);
+    RefinePose(corr, rest, cam, &R2, &t2);
     const double angle = Eigen::AngleAxisd(R2 * R.transpose()).angle() * 180 / M_PI;
     if (angle > options.left_only_max_influence_deg) accept = false;
   }
@@ -1328,7 +1380,7 @@ Detection Detector::Impl::DetectModelLeftOnly(
       Eigen::Matrix3d R2;
       Eigen::Vector3d t2;
       PoseFromCv(rvecs[k], tvecs[k], &R2, &t2);
-      RefinePose(corr, use, pinhole, &R2, &t2);
+      RefinePose(corr, use, cam, &R2, &t2);
       const double angle = Eigen::AngleAxisd(R2 * R.transpose()).angle() * 180 / M_PI;
       if (angle < 5) continue;  // The same pose.
       const double other = squared_error(use, R2, t2, &count);
@@ -1338,7 +1390,8 @@ Detection Detector::Impl::DetectModelLeftOnly(
     }
   }
   Conclude(m, corr, use, R, t, information, accept,
-           std::min(options.max_rotation_std_deg, options.left_only_max_rotation_std_deg), &det);
+           std::min(options.max_rotation_std_deg, options.left_only_max_rotation_std_deg), &det,
+           right_camera);
   return done();
 }
 
@@ -1498,6 +1551,7 @@ nlohmann::json DetectionToJson(const Detection& d, const std::string& frame) {
   j["inliers"] = d.inliers;
   j["stereo_inliers"] = d.stereo_inliers;
   j["left_only"] = d.left_only;
+  j["right_only"] = d.right_only;
   j["matches"] = d.matches;
   j["stereo_features"] = d.stereo_features;
   j["T_camera_object"] = d.found ? MatrixToJson(d.camera_from_object) : nlohmann::json();

@@ -153,6 +153,10 @@ struct DetectorOptions {
   // among them agreeing in 3D, a small rotation uncertainty, and, when the inliers are coplanar,
   // the planar pose ambiguity (the mirrored solution) clearly resolved.
   bool left_only = true;
+  // When the left-only fallback fails too, the same with the right image's keypoints (the
+  // occluder may hide the object from the left camera instead), under the same tests (the
+  // left_only_* options below).
+  bool right_only = true;
   // Left-only fallback: fewest final inliers (and at least min_inliers).
   int left_only_min_inliers = 15;
   // Left-only fallback: PnP method and most RANSAC iterations (a minimal-sample USAC solver:
@@ -208,7 +212,8 @@ struct Detection {
   // Final inliers that are stereo pairs (the rest, found by the left-only fallback, are left
   // keypoints without a right partner, checked in the left image only).
   int stereo_inliers = 0;
-  bool left_only = false;  // Found by the left-only fallback (DetectorOptions::left_only).
+  bool left_only = false;   // Found by the left-only fallback (DetectorOptions::left_only).
+  bool right_only = false;  // Found by the same on the right image (DetectorOptions::right_only).
   double reprojection_error_px = 0;  // Mean left-image reprojection error of the final inliers.
   // 1-sigma uncertainty of the pose (largest axis) for 0.5 px keypoint noise, from the final
   // refinement: rotation in degrees and the object origin's position in metres.

@@ -120,6 +120,7 @@ void RefinePairsSubpixel(const cv::Mat& left, const cv::Mat& right, const Rectif
     kept.descriptors.push_back(f->descriptors.row(static_cast<int>(i)));
     kept.right_descriptors.push_back(f->right_descriptors.row(static_cast<int>(i)));
     kept.left_index.push_back(f->left_index[i]);
+    kept.right_index.push_back(f->right_index[i]);
   }
   *f = std::move(kept);
 }
@@ -307,6 +308,7 @@ StereoFeatures MatchStereo(const std::vector<cv::KeyPoint>& left_kp, const cv::M
     out.descriptors.push_back(left_desc.row(l));
     out.right_descriptors.push_back(right_desc.row(r));
     out.left_index.push_back(l);
+    out.right_index.push_back(r);
   }
   return out;
 }
@@ -347,6 +349,8 @@ StereoFeatures ComputeStereoFeatures(const cv::Mat& left, const cv::Mat& right,
   }
   out.left_keypoints = std::move(lk);
   out.left_keypoint_descriptors = ldesc;
+  out.right_keypoints = std::move(rk);
+  out.right_keypoint_descriptors = rdesc;
   if (timings) {
     timings->features_ms = extract_ms + refine_ms;  // The refinement counts as feature work.
     timings->matching_ms = clock.ElapsedMs() - refine_ms;

@@ -54,9 +54,12 @@ struct StereoFeatures {
   cv::Mat right_descriptors;                  // Right descriptors, one row per pair.
   int num_left = 0;                           // Keypoints detected in each image before the filter.
   int num_right = 0;
-  std::vector<cv::KeyPoint> left_keypoints;  // All left keypoints, kept or not.
-  cv::Mat left_keypoint_descriptors;         // Their descriptors, one row per left keypoint.
-  std::vector<int> left_index;               // Per pair: its row in left_keypoints.
+  std::vector<cv::KeyPoint> left_keypoints;   // All left keypoints, kept or not.
+  cv::Mat left_keypoint_descriptors;          // Their descriptors, one row per left keypoint.
+  std::vector<int> left_index;                // Per pair: its row in left_keypoints.
+  std::vector<cv::KeyPoint> right_keypoints;  // The same for the right image.
+  cv::Mat right_keypoint_descriptors;
+  std::vector<int> right_index;
   // Sub-pixel refinement left for later (ComputeStereoFeatures with `defer_subpixel`): one flag
   // per pair, 1 once RefineStereoPairs refined it, 2 when its disparity was also aligned
   // (`refine_disparity`). Empty when nothing is pending.
