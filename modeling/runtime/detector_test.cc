@@ -231,7 +231,7 @@ TEST(Detector, StereoHypothesesFindMoreThanPnpAlone) {
   SynthOptions so = Random(48, 11);
   so.occluded_ratio = 0.4;
   DetectorOptions ours;
-  ours.left_only = false;  // The stereo pairs only, in both.
+  ours.left_only = ours.right_only = false;  // The stereo pairs only, in both.
   DetectorOptions paper = ours;
   paper.hypotheses = "pnp";
   paper.guided_radius_px = 0;
@@ -252,7 +252,7 @@ TEST(Detector, LeftOnlyFallbackFindsOccludedViews) {
   SynthOptions so = Random(48, 11);
   so.occluded_ratio = 0.4;
   DetectorOptions stereo_only;
-  stereo_only.left_only = false;
+  stereo_only.left_only = stereo_only.right_only = false;
   const auto with = RenderAndDetect(so, {TruthModel("orb+orb")});
   const auto without = RenderAndDetect(so, {TruthModel("orb+orb")}, stereo_only);
   const Summary a = Summarise(with), b = Summarise(without);
@@ -276,10 +276,71 @@ TEST(Detector, LeftOnlyFallbackFindsOccludedViews) {
   EXPECT_EQ(b.absent_found, 0);
   for (const FrameOutcome& o : without) {
     EXPECT_FALSE(o.detection.left_only);
+    EXPECT_FALSE(o.detection.right_only);
     if (o.detection.found) {
       EXPECT_EQ(o.detection.stereo_inliers, o.detection.inliers);
     }
   }
+}
+
+// Both one-camera fallbacks on views hidden from one camera: the object's pixels in the other
+// image (the renderer's labels, grown by 6 px) painted flat grey, so no stereo pair lies on it.
+// The left-only fallback finds the view hidden from the right camera, the right-camera fallback
+// the one hidden from the left (its pose moved to the left camera), both against the truth; with
+// both fallbacks off neither is found.
+TEST(Detector, OneCameraFallbacksFindViewsHiddenFromTheOtherCamera) {
+  SynthOptions so = Random(48, 11);
+  so.occluded_ratio = 0.4;
+  const RenderedCapture& capture = Rendered(so);
+  const SynthRenderer& renderer = *capture.renderer;
+  const std::vector<Model> models = {TruthModel("orb+orb")};
+  Detector detector(models, renderer.calibration());
+  DetectorOptions off;
+  off.left_only = off.right_only = false;
+  Detector stereo_only(models, renderer.calibration(), off);
+  const Eigen::Vector3d centre = renderer.object().Centre();
+  auto hide = [](const cv::Mat& image, const cv::Mat& labels) {
+    cv::Mat mask = labels == kSynthObject, out = image.clone();
+    cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(13, 13)));
+    out.setTo(cv::Scalar::all(128), mask);
+    return out;
+  };
+  int views = 0, left_found = 0, right_found = 0;
+  for (size_t i = 0; i < renderer.size() && views < 6; ++i) {
+    const SynthFrameTruth& truth = renderer.frame(i);
+    const Eigen::Matrix4d T = truth.left_from_object.matrix();
+    const Eigen::Vector3d c_true = T.block<3, 3>(0, 0) * centre + T.block<3, 1>(0, 3);
+    if (!truth.object_present || truth.occluded || c_true.norm() > 0.7) continue;
+    ++views;
+    const SynthStereoImages& images = capture.images[i];
+    const cv::Mat right_hidden = hide(images.right, images.right_labels);
+    const cv::Mat left_hidden = hide(images.left, images.left_labels);
+    for (const bool hidden_left : {false, true}) {
+      const cv::Mat& left = hidden_left ? left_hidden : images.left;
+      const cv::Mat& right = hidden_left ? images.right : right_hidden;
+      const std::string what = truth.name + (hidden_left ? " hidden from the left camera"
+                                                         : " hidden from the right camera");
+      detector.Reset();
+      stereo_only.Reset();
+      const Detection d = detector.Process(truth.name, left, right).detections.at(0);
+      EXPECT_FALSE(stereo_only.Process(truth.name, left, right).detections.at(0).found) << what;
+      if (!d.found) continue;
+      (hidden_left ? right_found : left_found) += 1;
+      EXPECT_EQ(d.left_only, !hidden_left) << what;
+      EXPECT_EQ(d.right_only, hidden_left) << what;
+      const Eigen::Matrix4d& est = d.camera_from_object;
+      const Eigen::Vector3d c_est = est.block<3, 3>(0, 0) * centre + est.block<3, 1>(0, 3);
+      const Eigen::Matrix3d dR = est.block<3, 3>(0, 0).transpose() * T.block<3, 3>(0, 0);
+      std::printf("%s: %d inliers, centre error %.2f mm, rotation error %.2f deg\n", what.c_str(),
+                  d.inliers, 1000 * (c_est - c_true).norm(),
+                  Eigen::AngleAxisd(dR).angle() * kRadToDeg);
+      EXPECT_LT((c_est - c_true).norm(), 0.01) << what;
+      EXPECT_LT(Eigen::AngleAxisd(dR).angle() * kRadToDeg, 3.0) << what;
+    }
+  }
+  ASSERT_EQ(views, 6);
+  EXPECT_GE(left_found, 5);
+  EXPECT_GE(right_found, 5);
 }
 
 TEST(Detector, OptionsCheck) {
