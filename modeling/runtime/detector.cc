@@ -1300,10 +1300,26 @@ Detection Detector::Impl::DetectModelOneCamera(
   };
   if (det.matches < min_inliers) return done();
 
-  // `disagreeing`: the stereo pairs that reproject in the left image only.
+  // `disagreeing`: the stereo pairs that reproject in this camera's image but not in the other
+  // one or not in 3D, except those whose stereo point lies nearer than the posed model point:
+  // there the other camera's view of the point is blocked (by the occluder this fallback is
+  // for) and its partner is a feature of what blocks it, which neither confirms nor contradicts
+  // the pose.
   int disagreeing = 0;
   auto collect = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    return CollectInliers(corr, R, t, &disagreeing, &cam);
+    const std::vector<int> in = CollectInliers(corr, R, t, nullptr, &cam);
+    std::vector<char> inlier(corr.size(), 0);
+    for (int i : in) inlier[static_cast<size_t>(i)] = 1;
+    disagreeing = 0;
+    for (size_t i = 0; i < corr.size(); ++i) {
+      const Correspondence& c = corr[i];
+      if (!c.stereo || inlier[i]) continue;
+      const Eigen::Vector3d p = R * c.point_in_object + t;
+      if (p.z() <= 1e-6 || (cam.Left(p) - c.left_px).norm() > options.pnp_reprojection_px) continue;
+      if (c.point_in_cam.z() < p.z() - AgreementTolerance(p.z())) continue;  // Blocked.
+      ++disagreeing;
+    }
+    return in;
   };
   // Sum of squared reprojection errors of the inliers `use` (left image, and right for stereo
   // pairs) and their number.
