@@ -685,6 +685,17 @@ struct Detector::Impl {
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
   void UpdateWindow(size_t m, const Detection& detection);
+  // Whether every corner of model m's bounding box lies between depths z0 and z1 under the pose.
+  bool ObjectWithinDepths(size_t m, const Eigen::Matrix4d& left_rect_from_object, double z0,
+                          double z1) const {
+    for (const auto& corner : states[m].corners_in_object) {
+      const double z = (left_rect_from_object.block<3, 3>(0, 0) * corner +
+                        left_rect_from_object.block<3, 1>(0, 3))
+                           .z();
+      if (z < z0 || z > z1) return false;
+    }
+    return true;
+  }
 };
 
 Detector::Detector(std::vector<Model> models, const StereoCalibration& calibration,
@@ -868,10 +879,12 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
     auto run = [&](const cv::Rect& window, bool last) {
       const bool whole = window == d.full;
       StereoMatchOptions stereo = d.stereo_options;
+      bool band = false;  // Stereo pairs searched in the last pose's depth range only.
       if (!whole && s.window_max_depth_m > 0) {
         stereo.min_depth_m = std::max(stereo.min_depth_m, s.window_min_depth_m);
         stereo.max_depth_m = std::min(stereo.max_depth_m, s.window_max_depth_m);
-        if (stereo.max_depth_m <= stereo.min_depth_m) stereo = d.stereo_options;
+        band = true;
+        if (stereo.max_depth_m <= stereo.min_depth_m) stereo = d.stereo_options, band = false;
       }
       std::ostringstream key;
       key << (whole ? s.feature_key : s.window_feature_key) << "|" << window.x << "," << window.y
@@ -927,6 +940,16 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
         }
         det.time.matching_ms += matching_ms;
         det.time.pnp_ms += pnp_ms;
+      }
+      // A pose whose object reaches out of the searched depth range contradicts the search: its
+      // stereo pairs were cut to that range (the object moved farther in depth than the range
+      // allows), so the pose rests on pairs at the wrong depth. Searched again in full instead.
+      if (det.found && band &&
+          !d.ObjectWithinDepths(m, det.left_rect_from_object, stereo.min_depth_m,
+                                stereo.max_depth_m)) {
+        det.found = false;
+        det.grasps.clear();
+        det.inlier_px.clear();
       }
       det.window = window;
       if (computed) {
