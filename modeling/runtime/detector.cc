@@ -903,7 +903,10 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       std::map<uint32_t, std::pair<float, int>> pair_matches;
       Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect, &pair_matches);
       const bool use_left = d.options.left_only, use_right = d.options.right_only;
-      if (!det.found && last && (use_left || use_right)) {
+      // Also after a weak stereo detection (fewer inliers than the fallback needs): a view the
+      // right camera barely sees can give a few stereo inliers and many more in one image.
+      const bool weak = det.found && det.inliers < d.options.left_only_min_inliers;
+      if ((!det.found || weak) && last && (use_left || use_right)) {
         // The left and the right camera's fallbacks, at once when both run and the matcher is
         // the built-in one (an OpenCV matcher is not safe to share between threads).
         Detection one[2];
@@ -922,6 +925,7 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
           if (use_right && !one[0].found) run_one(1);
         }
         Detection* found = one[0].found ? &one[0] : one[1].found ? &one[1] : nullptr;
+        if (found && det.found && found->inliers <= det.inliers) found = nullptr;
         // Wall time: the longer of the two when they ran at once, their sum otherwise.
         const bool together = use_left && use_right && s.hamming_words > 0;
         const double matching_ms = together

@@ -29,17 +29,23 @@
 //   7. found when the hypothesis kept `min_hypothesis_inliers` after its refinement, the final
 //      inliers (after guided matching) reach `min_inliers` and the pose's rotation uncertainty
 //      is below `max_rotation_std_deg`,
-//   8. otherwise, in the frame's last search, the left-only fallback (`left_only`): every left
-//      keypoint is matched, stereo pair or not (behind a near occluder the right camera sees
-//      little of the object), PnP RANSAC on all of them, refinement (left residuals, and right
-//      ones for stereo pairs), and stricter tests since few stereo points check the pose: more
-//      inliers, the stereo pairs among them agreeing in 3D, a small rotation uncertainty, and the
+//   8. otherwise (or after a weak detection, with fewer inliers than this step needs), in the
+//      frame's last search, the one-camera fallbacks: every keypoint of the left image
+//      (`left_only`), and of the right one (`right_only`), is matched, stereo pair or not (an
+//      occluder near the rig hides different parts of the object from each camera), PnP RANSAC
+//      on all of them, refinement (that image's residuals, and the pairs' midpoints and
+//      disparities), and stricter tests since few stereo points check the pose: more inliers,
+//      the stereo pairs among them agreeing in 3D (a pair nearer than the posed point is the
+//      other camera's view blocked, and does not count), a small rotation uncertainty, the
 //      planar pose ambiguity resolved (IPPE's mirrored pose of the inliers, refined, must explain
 //      them clearly worse), and no single inlier deciding the pose (refined without any one of
-//      them, it must stay within `left_only_max_influence_deg`),
-//   9. after a detection the next search window is the projected model bounding box plus a
-//      margin that grows with the image motion (optionally shifted by the predicted motion);
-//      when the object is lost the window widens back to the whole frame.
+//      them, it must stay within `left_only_max_influence_deg`). The left and right ones run at
+//      once on two cores; a found pose replaces a weak detection only with more inliers,
+////   9. after a detection the next search window is the projected model bounding box plus a
+//      margin that grows with the image motion (optionally shifted by the predicted motion), and
+//      the right image is searched over the object's depth range only; a pose whose object
+//      reaches out of that range is searched again in the whole frame. When the object is lost
+//      the window widens back to the whole frame.
 //
 // Frames: `left_rect` is the rectified left camera (RectifiedStereo), `camera` the calibration's
 // UNRECTIFIED left camera: camera_from_object = LeftFromLeftRect() * left_rect_from_object. The
