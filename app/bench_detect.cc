@@ -156,7 +156,8 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   t << "\n"
     << fo.type << ", " << rect.width << "x" << rect.height << ", " << frames.size() << " frames x "
     << s.repeats << ", " << models.size() << " model(s), hypotheses " << s.detector.hypotheses
-    << ", left-only fallback " << (s.detector.left_only ? "on" : "off") << "\n\n";
+    << ", one-camera fallbacks: left " << (s.detector.left_only ? "on" : "off") << ", right "
+    << (s.detector.right_only ? "on" : "off") << "\n\n";
   t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
        "fps | found | total / floor | CPU ms (all threads) |\n";
   t << "|---|---|---|---|---|---|---|---|---|---|---|\n";

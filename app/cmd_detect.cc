@@ -26,6 +26,7 @@ struct GroundTruth {
   struct Frame {
     Eigen::Matrix4d left_from_object = Eigen::Matrix4d::Identity();
     bool present = false;
+    bool occluded = false;  // Part of the object hidden behind an occluder (`random` captures).
   };
   std::map<std::string, Frame> frames;
   Eigen::Vector3d centre_in_object = Eigen::Vector3d::Zero();  // Centre of the object's box.
@@ -45,6 +46,7 @@ GroundTruth ReadGroundTruth(const std::string& path) {
     for (const auto& f : j.at("frames")) {
       GroundTruth::Frame frame;
       frame.present = f.at("object_present").get<bool>();
+      frame.occluded = f.value("occluded", false);
       const auto& T = f.at("T_left_from_object");
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) frame.left_from_object(r, c) = T.at(r).at(c).get<double>();
@@ -57,9 +59,11 @@ GroundTruth ReadGroundTruth(const std::string& path) {
 }
 
 // Scores of one model over a capture against its ground truth. The rotation error is taken up
-// to a half turn about the object's z axis, the symmetry a model's x axis cannot resolve.
+// to a half turn about the object's z axis, the symmetry a model's x axis cannot resolve. Gross
+// errors: found poses more than 20 mm or 5 degrees off (the detector's accuracy goal).
 struct Score {
   int present = 0, found_present = 0, absent = 0, found_absent = 0;
+  int occluded = 0, found_occluded = 0, gross = 0;
   std::vector<double> centre_mm, rotation_deg;
 
   void Add(const GroundTruth& gt, const GroundTruth::Frame& f, const Detection& d) {
@@ -69,9 +73,12 @@ struct Score {
       return;
     }
     ++present;
+    occluded += f.occluded;
     if (!d.found) return;
     ++found_present;
-    const Eigen::Vector3d c_det = (d.camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
+    found_occluded += f.occluded;
+    const Eigen::Vector3d c_det =
+        (d.camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
     const Eigen::Vector3d c_gt = (f.left_from_object * gt.centre_in_object.homogeneous()).head<3>();
     centre_mm.push_back(1000.0 * (c_det - c_gt).norm());
     const Eigen::Matrix3d R = f.left_from_object.topLeftCorner<3, 3>().transpose() *
@@ -79,6 +86,7 @@ struct Score {
     const Eigen::Matrix3d half_turn = Eigen::Vector3d(-1, -1, 1).asDiagonal();
     const double a = Eigen::AngleAxisd(R).angle(), b = Eigen::AngleAxisd(half_turn * R).angle();
     rotation_deg.push_back(std::min(a, b) * 180.0 / M_PI);
+    gross += centre_mm.back() > 20 || rotation_deg.back() > 5;
   }
   static double Median(std::vector<double> v) {
     if (v.empty()) return 0;
@@ -95,7 +103,10 @@ struct Score {
             {"frames_without_object", absent},
             {"false_detections", found_absent},
             {"centre_error_mm", {{"median", Median(centre_mm)}, {"max", Max(centre_mm)}}},
-            {"rotation_error_deg", {{"median", Median(rotation_deg)}, {"max", Max(rotation_deg)}}}};
+            {"rotation_error_deg", {{"median", Median(rotation_deg)}, {"max", Max(rotation_deg)}}},
+            {"clear", {{"frames", present - occluded}, {"found", found_present - found_occluded}}},
+            {"occluded", {{"frames", occluded}, {"found", found_occluded}}},
+            {"poses_over_20mm_or_5deg", gross}};
   }
 };
 
@@ -192,14 +203,17 @@ int RunDetect(DetectState& s, CommandContext& context) {
       std::snprintf(buf, sizeof(buf),
                     "    against %s: detection rate %.1f %% (%d of %d frames with the object), "
                     "%d false detections in %d frames without it\n"
+                    "    clear frames %d / %d found, occluded frames %d / %d found\n"
                     "    centre error median %.2f mm, max %.2f mm; rotation error median %.2f deg, "
-                    "max %.2f deg\n",
+                    "max %.2f deg; %d poses more than 20 mm or 5 deg off\n",
                     s.ground_truth.c_str(), 100.0 * sc["detection_rate"].get<double>(),
                     scores[m].found_present, scores[m].present, scores[m].found_absent,
-                    scores[m].absent, sc["centre_error_mm"]["median"].get<double>(),
+                    scores[m].absent, scores[m].found_present - scores[m].found_occluded,
+                    scores[m].present - scores[m].occluded, scores[m].found_occluded,
+                    scores[m].occluded, sc["centre_error_mm"]["median"].get<double>(),
                     sc["centre_error_mm"]["max"].get<double>(),
                     sc["rotation_error_deg"]["median"].get<double>(),
-                    sc["rotation_error_deg"]["max"].get<double>());
+                    sc["rotation_error_deg"]["max"].get<double>(), scores[m].gross);
       text << buf;
     }
     summary["models"].push_back(entry);

@@ -46,7 +46,7 @@ run_case orb-1280x720 1280x720 orb+orb
 # three frames, so that model comes from a 1280x720 orbit.
 run_case fast-sift-640x480 640x480 fast+sift 1280x720
 run_case fast-sift-1280x720 1280x720 fast+sift
-# What the left-only fallback costs (it runs in the frames where the stereo pairs found nothing),
-# right after the same case with it on.
+# What the one-camera fallbacks cost (they run in the frames where the stereo pairs found nothing
+# or little), right after the same case with them on.
 run_case orb-640x480 640x480 orb+orb 640x480
-run_case orb-640x480 640x480 orb+orb 640x480 --detect.left_only false
+run_case orb-640x480 640x480 orb+orb 640x480 --detect.left_only false --detect.right_only false
