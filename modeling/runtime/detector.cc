@@ -579,6 +579,9 @@ struct Detector::Impl {
     std::shared_ptr<FeatureExtractor> window_extractor;
     std::string window_feature_key;
     cv::Ptr<cv::DescriptorMatcher> matcher;
+    // A copy for the right-camera fallback, which runs at the same time as the left one (an
+    // OpenCV matcher is not safe to share between threads).
+    cv::Ptr<cv::DescriptorMatcher> right_matcher;
     int knn = 2;
     std::vector<Eigen::Vector3d> corners_in_object;
     // Descriptor rows of each model point, and the descriptors as compared by guided matching
@@ -626,8 +629,9 @@ struct Detector::Impl {
                                  bool right_camera) const;
   // Scene-to-model matching of `descriptors` (ratio test against the best descriptor of another
   // model point): model point -> (descriptor distance, query row), the closest query per point.
-  std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m,
-                                                         const cv::Mat& descriptors) const;
+  // `right_matcher`: use the right-camera fallback's copy of an OpenCV matcher.
+  std::map<uint32_t, std::pair<float, int>> MatchToModel(size_t m, const cv::Mat& descriptors,
+                                                         bool right_matcher = false) const;
   // Disparity weight of a pair whose disparity patch alignment measured (RefinePose's weights
   // are relative to 0.5 px of keypoint noise at the base scale).
   double AlignedDisparityWeight() const {
@@ -782,6 +786,8 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
     s.guided_descriptors = binary ? model.descriptors : UnitRows(model.descriptors);
     s.matcher->add(std::vector<cv::Mat>{s.guided_descriptors});
     s.matcher->train();
+    s.right_matcher = s.matcher->clone(/*emptyTrainData=*/false);
+    s.right_matcher->train();
     // Several descriptors per point: look further for the best of another point.
     s.knn = model.descriptors.rows > static_cast<int>(model.num_points()) ? 4 : 2;
 
@@ -907,13 +913,12 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       // right camera barely sees can give a few stereo inliers and many more in one image.
       const bool weak = det.found && det.inliers < d.options.left_only_min_inliers;
       if ((!det.found || weak) && last && (use_left || use_right)) {
-        // The left and the right camera's fallbacks, at once when both run and the matcher is
-        // the built-in one (an OpenCV matcher is not safe to share between threads).
+        // The left and the right camera's fallbacks, at once when both run.
         Detection one[2];
         auto run_one = [&](int k) {
           one[k] = d.DetectModelOneCamera(m, it->second.features, pair_matches, k == 1);
         };
-        if (use_left && use_right && s.hamming_words > 0) {
+        if (use_left && use_right) {
           cv::parallel_for_(
               cv::Range(0, 2),
               [&](const cv::Range& r) {
@@ -927,7 +932,7 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
         Detection* found = one[0].found ? &one[0] : one[1].found ? &one[1] : nullptr;
         if (found && det.found && found->inliers <= det.inliers) found = nullptr;
         // Wall time: the longer of the two when they ran at once, their sum otherwise.
-        const bool together = use_left && use_right && s.hamming_words > 0;
+        const bool together = use_left && use_right;
         const double matching_ms = together
                                        ? std::max(one[0].time.matching_ms, one[1].time.matching_ms)
                                        : one[0].time.matching_ms + one[1].time.matching_ms;
@@ -981,8 +986,9 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
   return out;
 }
 
-std::map<uint32_t, std::pair<float, int>> Detector::Impl::MatchToModel(
-    size_t m, const cv::Mat& descriptors) const {
+std::map<uint32_t, std::pair<float, int>> Detector::Impl::MatchToModel(size_t m,
+                                                                       const cv::Mat& descriptors,
+                                                                       bool right_matcher) const {
   const Model& model = models[m];
   const ModelState& s = states[m];
   std::map<uint32_t, std::pair<float, int>> best_for_point;  // point -> (distance, query)
@@ -1019,7 +1025,7 @@ std::map<uint32_t, std::pair<float, int>> Detector::Impl::MatchToModel(
       }
     } else {
       std::vector<std::vector<cv::DMatch>> knn;
-      s.matcher->knnMatch(UnitRows(descriptors), knn, s.knn);
+      (right_matcher ? s.right_matcher : s.matcher)->knnMatch(UnitRows(descriptors), knn, s.knn);
       for (const auto& candidates : knn) {
         if (candidates.empty()) continue;
         const cv::DMatch& best = candidates[0];
@@ -1291,7 +1297,7 @@ Detection Detector::Impl::DetectModelOneCamera(
   for (const auto& [point, match] : pair_matches) {
     best[point] = {match.first, index[static_cast<size_t>(match.second)]};
   }
-  for (const auto& [point, match] : MatchToModel(m, unpaired_descriptors)) {
+  for (const auto& [point, match] : MatchToModel(m, unpaired_descriptors, right_camera)) {
     const int k = unpaired[static_cast<size_t>(match.second)];
     auto [it, inserted] = best.emplace(point, std::make_pair(match.first, k));
     if (!inserted && match.first < it->second.first) it->second = {match.first, k};
