@@ -12,6 +12,7 @@
 
 #include "app/cli_options.h"
 #include "app/command.h"
+#include "app/pose_error.h"
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
@@ -75,7 +76,7 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
   error_table << std::fixed << std::setprecision(2);
   time_table << "\nPnP time (RANSAC + stereo check + refinement), mean ms per frame; " << n
              << " frames, method " << s.detector.pnp_method << ", hypotheses "
-             << s.detector.hypotheses << "\n\n| confidence |";
+             << s.detector.hypotheses << ", no one-camera fallback\n\n| confidence |";
   error_table << "\nPose error (median centre error mm / median rotation deg / found frames)\n\n"
               << "| confidence |";
   for (double r : reprojections) {
@@ -92,7 +93,8 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
       DetectorOptions o = s.detector;
       o.pnp_confidence = confidence;
       o.pnp_reprojection_px = reprojection;
-      o.moving_window = false;  // Every frame sees the same matches in every cell.
+      o.moving_window = false;             // Every frame sees the same matches in every cell.
+      o.left_only = o.right_only = false;  // PnP on the stereo matches only, as the paper's.
       Detector detector({model}, capture->calibration(), o, s.stereo);
       double pnp_ms = 0;
       int found = 0;
@@ -109,8 +111,7 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
           centre_mm.push_back(1000 * ((E.block<3, 3>(0, 0) * centre + E.block<3, 1>(0, 3)) -
                                       (T.block<3, 3>(0, 0) * centre + T.block<3, 1>(0, 3)))
                                          .norm());
-          const Eigen::Matrix3d dR = E.block<3, 3>(0, 0).transpose() * T.block<3, 3>(0, 0);
-          rotation_deg.push_back(Eigen::AngleAxisd(dR).angle() * 180.0 / M_PI);
+          rotation_deg.push_back(RotationErrorDeg(T.block<3, 3>(0, 0), E.block<3, 3>(0, 0)));
         }
       }
       pnp_ms /= std::max<size_t>(1, frames.size());

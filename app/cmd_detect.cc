@@ -11,6 +11,7 @@
 
 #include "app/cli_options.h"
 #include "app/command.h"
+#include "app/pose_error.h"
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
@@ -58,8 +59,8 @@ GroundTruth ReadGroundTruth(const std::string& path) {
   }
 }
 
-// Scores of one model over a capture against its ground truth. The rotation error is taken up
-// to a half turn about the object's z axis, the symmetry a model's x axis cannot resolve. Gross
+// Scores of one model over a capture against its ground truth (the rotation error as
+// RotationErrorDeg takes it). Gross
 // errors: found poses more than 20 mm or 5 degrees off (the detector's accuracy goal).
 struct Score {
   int present = 0, found_present = 0, absent = 0, found_absent = 0;
@@ -81,11 +82,8 @@ struct Score {
         (d.camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
     const Eigen::Vector3d c_gt = (f.left_from_object * gt.centre_in_object.homogeneous()).head<3>();
     centre_mm.push_back(1000.0 * (c_det - c_gt).norm());
-    const Eigen::Matrix3d R = f.left_from_object.topLeftCorner<3, 3>().transpose() *
-                              d.camera_from_object.topLeftCorner<3, 3>();
-    const Eigen::Matrix3d half_turn = Eigen::Vector3d(-1, -1, 1).asDiagonal();
-    const double a = Eigen::AngleAxisd(R).angle(), b = Eigen::AngleAxisd(half_turn * R).angle();
-    rotation_deg.push_back(std::min(a, b) * 180.0 / M_PI);
+    rotation_deg.push_back(RotationErrorDeg(f.left_from_object.topLeftCorner<3, 3>(),
+                                            d.camera_from_object.topLeftCorner<3, 3>()));
     gross += centre_mm.back() > 20 || rotation_deg.back() > 5;
   }
   static double Median(std::vector<double> v) {
