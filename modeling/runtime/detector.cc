@@ -546,25 +546,26 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.max_rotation_std_deg", &max_rotation_std_deg,
          "Largest 1-sigma rotation uncertainty of a detection, degrees");
   r->Add("detect.left_only", &left_only,
-         "When the stereo pairs do not find the object, also match the left keypoints without a "
-         "right partner (what a near occluder hides from the right camera)");
+         "When the stereo pairs find the object weakly or not at all, also match the left "
+         "keypoints without a right partner (what a near occluder hides from the right camera)");
   r->Add("detect.right_only", &right_only,
-         "When the left-only fallback fails too, the same with the right image's keypoints");
+         "The same fallback with the right image's keypoints (an occluder may hide the object "
+         "from the left camera instead)");
   r->Add("detect.left_only_min_inliers", &left_only_min_inliers,
-         "Left-only fallback: fewest final inliers")
+         "One-camera fallbacks: fewest final inliers")
       .Min(6);
   r->AddChoice("detect.left_only_pnp_method", &left_only_pnp_method, PnpMethodNames(),
-               "Left-only fallback: PnP RANSAC method");
+               "One-camera fallbacks: PnP RANSAC method");
   r->Add("detect.left_only_iterations", &left_only_iterations,
-         "Left-only fallback: most PnP RANSAC iterations")
+         "One-camera fallbacks: most PnP RANSAC iterations")
       .Min(1);
   r->Add("detect.left_only_max_rotation_std_deg", &left_only_max_rotation_std_deg,
-         "Left-only fallback: largest 1-sigma rotation uncertainty, degrees");
+         "One-camera fallbacks: largest 1-sigma rotation uncertainty, degrees");
   r->Add("detect.left_only_max_influence_deg", &left_only_max_influence_deg,
-         "Left-only fallback: largest rotation of the pose refined without any one inlier, deg")
+         "One-camera fallbacks: largest rotation of the pose refined without any one inlier, deg")
       .Range(0.1, 180);
   r->Add("detect.left_only_min_ambiguity_gain", &left_only_min_ambiguity_gain,
-         "Left-only fallback: least extra squared error of the mirrored planar pose, in units of "
+         "One-camera fallbacks: least extra squared error of the mirrored planar pose, in units of "
          "the pose's mean squared residual")
       .Min(0);
   r->Add("detect.retry_full_frame", &retry_full_frame,
@@ -649,8 +650,11 @@ struct Detector::Impl {
            (point_in_cam - c.point_in_cam).norm() <= AgreementTolerance(c.point_in_cam.z());
   }
   // The correspondences of `cs` that the pose R, t explains: the left reprojection within
-  // pnp_reprojection_px and, for a stereo pair, the right one too and its 3D point agreeing
-  // (`disagreeing`, optional: the stereo pairs that pass in the left image only).
+  // pnp_reprojection_px and, for a stereo pair, the right one too and its 3D point agreeing.
+  // `disagreeing` (optional): the stereo pairs that pass in the left image only, except those
+  // whose stereo point lies nearer than the posed model point: there the other camera's view of
+  // the point is blocked (by an occluder) and its partner is a feature of what blocks it, which
+  // neither confirms nor contradicts the pose.
   // `cam`: the rig seen from the camera the correspondences' left_px are in (default the left).
   std::vector<int> CollectInliers(const std::vector<Correspondence>& cs, const Eigen::Matrix3d& R,
                                   const Eigen::Vector3d& t, int* disagreeing = nullptr,
@@ -664,7 +668,8 @@ struct Detector::Impl {
       const Eigen::Vector3d p = R * c.point_in_object + t;
       if (p.z() <= 1e-6 || (pinhole.Left(p) - c.left_px).norm() > thr) continue;
       if (c.stereo && ((pinhole.Right(p) - c.right_px).norm() > thr || !Agrees(c, p))) {
-        if (disagreeing) ++*disagreeing;
+        const bool blocked = c.point_in_cam.z() < p.z() - AgreementTolerance(p.z());
+        if (disagreeing && !blocked) ++*disagreeing;
         continue;
       }
       in.push_back(i);
@@ -1284,8 +1289,8 @@ Detection Detector::Impl::DetectModelOneCamera(
   for (size_t q = 0; q < index.size() && q < f.size_pairs(); ++q) {
     pair_of[static_cast<size_t>(index[q])] = static_cast<int>(q);
   }
-  // The pairs were matched already: match the other left keypoints, then keep the closest left
-  // keypoint per model point of both (the same as matching every left keypoint at once).
+  // The pairs were matched already: match this image's other keypoints, then keep the closest
+  // keypoint per model point of both (the same as matching every keypoint at once).
   std::vector<int> unpaired;
   cv::Mat unpaired_descriptors;
   for (int k = 0; k < n; ++k) {
@@ -1293,7 +1298,7 @@ Detection Detector::Impl::DetectModelOneCamera(
     unpaired.push_back(k);
     unpaired_descriptors.push_back(descriptors.row(k));
   }
-  std::map<uint32_t, std::pair<float, int>> best;  // point -> (distance, left keypoint)
+  std::map<uint32_t, std::pair<float, int>> best;  // point -> (distance, keypoint)
   for (const auto& [point, match] : pair_matches) {
     best[point] = {match.first, index[static_cast<size_t>(match.second)]};
   }
@@ -1333,26 +1338,9 @@ Detection Detector::Impl::DetectModelOneCamera(
   };
   if (det.matches < min_inliers) return done();
 
-  // `disagreeing`: the stereo pairs that reproject in this camera's image but not in the other
-  // one or not in 3D, except those whose stereo point lies nearer than the posed model point:
-  // there the other camera's view of the point is blocked (by the occluder this fallback is
-  // for) and its partner is a feature of what blocks it, which neither confirms nor contradicts
-  // the pose.
-  int disagreeing = 0;
+  int disagreeing = 0;  // The stereo pairs that contradict the pose (CollectInliers).
   auto collect = [&](const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    const std::vector<int> in = CollectInliers(corr, R, t, nullptr, &cam);
-    std::vector<char> inlier(corr.size(), 0);
-    for (int i : in) inlier[static_cast<size_t>(i)] = 1;
-    disagreeing = 0;
-    for (size_t i = 0; i < corr.size(); ++i) {
-      const Correspondence& c = corr[i];
-      if (!c.stereo || inlier[i]) continue;
-      const Eigen::Vector3d p = R * c.point_in_object + t;
-      if (p.z() <= 1e-6 || (cam.Left(p) - c.left_px).norm() > options.pnp_reprojection_px) continue;
-      if (c.point_in_cam.z() < p.z() - AgreementTolerance(p.z())) continue;  // Blocked.
-      ++disagreeing;
-    }
-    return in;
+    return CollectInliers(corr, R, t, &disagreeing, &cam);
   };
   // Sum of squared reprojection errors of the inliers `use` (left image, and right for stereo
   // pairs) and their number.

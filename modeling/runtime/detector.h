@@ -152,33 +152,33 @@ struct DetectorOptions {
   // degrees or more (measured: 3 of 5 such poses on 288 random views), and the arm should not
   // act on it.
   double max_rotation_std_deg = 2.5;
-  // Left-only fallback: when the stereo pairs do not find the object, match every left keypoint
-  // (also those without a right partner: behind a near occluder the right camera often sees
-  // little of what the left one sees) and run PnP RANSAC on all of them. Such a pose has few or
-  // no stereo points to check it, so it must pass stricter tests: more inliers, the stereo pairs
-  // among them agreeing in 3D, a small rotation uncertainty, and, when the inliers are coplanar,
-  // the planar pose ambiguity (the mirrored solution) clearly resolved.
+  // Left-only fallback: when the stereo pairs do not find the object (or find it weakly, with
+  // fewer than left_only_min_inliers), match every left keypoint (also those without a right
+  // partner: behind a near occluder the right camera often sees little of what the left one
+  // sees) and run PnP RANSAC on all of them. Such a pose has few or no stereo points to check
+  // it, so it must pass stricter tests (the left_only_* options below, for both fallbacks).
   bool left_only = true;
-  // When the left-only fallback fails too, the same with the right image's keypoints (the
-  // occluder may hide the object from the left camera instead), under the same tests (the
-  // left_only_* options below).
+  // Right-camera fallback: the same with the right image's keypoints (the occluder may hide the
+  // object from the left camera instead), run at once with the left one; the left one's pose
+  // wins when both find one.
   bool right_only = true;
-  // Left-only fallback: fewest final inliers (and at least min_inliers).
+  // One-camera fallbacks (left_only, right_only): fewest final inliers (and at least min_inliers).
   int left_only_min_inliers = 15;
-  // Left-only fallback: PnP method and most RANSAC iterations (a minimal-sample USAC solver:
-  // often only 15-25 % of these matches are right). Measured on 114 occluded views:
-  // usac_magsac found 1 more than usac_default but took up to 1.9 s on frames without the
-  // object; 2000 iterations found no more than 700, 300 one fewer).
+  // One-camera fallbacks (left_only, right_only): PnP method and most RANSAC iterations (a
+  // minimal-sample USAC solver: often only 15-25 % of these matches are right). Measured on 114
+  // occluded views: usac_magsac found 1 more than usac_default but took up to 1.9 s on frames
+  // without the object; 2000 iterations found no more than 700, 300 one fewer).
   std::string left_only_pnp_method = "usac_default";
   int left_only_iterations = 700;
-  // Left-only fallback: largest 1-sigma rotation uncertainty, degrees.
+  // One-camera fallbacks (left_only, right_only): largest 1-sigma rotation uncertainty, degrees.
   double left_only_max_rotation_std_deg = 1.5;
-  // Left-only fallback: largest rotation of the pose refined without any one of its inliers,
-  // degrees (no single match may decide a pose that few or no stereo points check). Measured on
-  // 5 x 96 random views: at most 2.4 deg for the 22 left-only poses within 5 deg of the truth;
-  // 5.5 deg for the one 36 mm / 5.9 deg off (15 inliers, one of them a wrong match 10 px off).
+  // One-camera fallbacks (left_only, right_only): largest rotation of the pose refined without any
+  // one of its inliers, degrees (no single match may decide a pose that few or no stereo points
+  // check). Measured on 5 x 96 random views: at most 2.4 deg for the 22 left-only poses within 5
+  // deg of the truth; 5.5 deg for the one 36 mm / 5.9 deg off (15 inliers, one of them a wrong
+  // match 10 px off).
   double left_only_max_influence_deg = 3;
-  // Left-only fallback, the planar ambiguity: the mirrored planar pose of the inliers (IPPE's
+  // One-camera fallbacks, the planar ambiguity: the mirrored planar pose of the inliers (IPPE's
   // other solution, refined) must leave a squared reprojection error larger by at least this
   // many times the pose's mean squared residual (a likelihood-ratio test: about chi-square units
   // when the residuals are the noise).
