@@ -343,6 +343,54 @@ TEST(Detector, OneCameraFallbacksFindViewsHiddenFromTheOtherCamera) {
   EXPECT_GE(right_found, 5);
 }
 
+// Two views from the larger sample (scripts/eval_detect.sh, seed 19) that once gave wrong poses,
+// rendered alone and checked against the truth:
+// - frame 4 right after frame 3: frame 3's box is 0.40 m away, frame 4's 0.95 m at the same
+//   place in the image. The window searched the right image over frame 3's depth range only,
+//   which clamped frame 4's stereo pairs to 0.93 m and gave a pose 99 deg off (its box centre
+//   70 mm off); a pose
+//   whose box leaves the searched depth range is now searched again in the whole frame;
+// - frame 34 alone: the right camera sees little of the box, the stereo pairs gave a weak
+//   8-inlier pose 6.5 deg off, and the left-only fallback, now run after weak detections too,
+//   finds the photo face the left camera sees.
+TEST(Detector, ViewsThatOnceGaveWrongPoses) {
+  SynthOptions so = Random(96, 19);
+  so.occluded_ratio = 0.4;
+  const SynthRenderer renderer(so);
+  const Eigen::Vector3d centre = renderer.object().Centre();
+  auto expect_near_truth = [&](const Detection& d, size_t i) {
+    ASSERT_TRUE(d.found) << renderer.frame(i).name;
+    const Eigen::Matrix4d T = renderer.frame(i).left_from_object.matrix();
+    const Eigen::Matrix4d& E = d.camera_from_object;
+    const double centre_mm = 1000 * ((E.block<3, 3>(0, 0) * centre + E.block<3, 1>(0, 3)) -
+                                     (T.block<3, 3>(0, 0) * centre + T.block<3, 1>(0, 3)))
+                                        .norm();
+    const double rotation_deg =
+        Eigen::AngleAxisd(E.block<3, 3>(0, 0).transpose() * T.block<3, 3>(0, 0)).angle() *
+        kRadToDeg;
+    std::printf("%s: %d inliers (%s), centre error %.2f mm, rotation error %.2f deg\n",
+                renderer.frame(i).name.c_str(), d.inliers,
+                d.left_only    ? "left-only"
+                : d.right_only ? "right-only"
+                               : "stereo",
+                centre_mm, rotation_deg);
+    EXPECT_LT(centre_mm, 20.0) << renderer.frame(i).name;
+    EXPECT_LT(rotation_deg, 5.0) << renderer.frame(i).name;
+  };
+  Detector detector({TruthModel("orb+orb")}, renderer.calibration());
+  for (const size_t i : {3, 4}) {
+    const SynthStereoImages images = renderer.RenderFrame(i);
+    expect_near_truth(
+        detector.Process(renderer.frame(i).name, images.left, images.right).detections.at(0), i);
+  }
+  detector.Reset();
+  const SynthStereoImages images = renderer.RenderFrame(34);
+  const Detection d =
+      detector.Process(renderer.frame(34).name, images.left, images.right).detections.at(0);
+  expect_near_truth(d, 34);
+  EXPECT_GE(d.inliers, DetectorOptions().left_only_min_inliers);
+}
+
 TEST(Detector, OptionsCheck) {
   std::string error;
   EXPECT_TRUE(DetectorOptions().Check(&error)) << error;
