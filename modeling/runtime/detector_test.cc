@@ -348,8 +348,8 @@ TEST(Detector, OneCameraFallbacksFindViewsHiddenFromTheOtherCamera) {
 // - frame 4 right after frame 3: frame 3's box is 0.40 m away, frame 4's 0.95 m at the same
 //   place in the image. The window searched the right image over frame 3's depth range only,
 //   which clamped frame 4's stereo pairs to 0.93 m and gave a pose 99 deg off (its box centre
-//   70 mm off); a pose
-//   whose box leaves the searched depth range is now searched again in the whole frame;
+//   70 mm off); a pose whose box leaves the searched depth range is now searched again in the
+//   whole frame;
 // - frame 34 alone: the right camera sees little of the box, the stereo pairs gave a weak
 //   8-inlier pose 6.5 deg off, and the left-only fallback, now run after weak detections too,
 //   finds the photo face the left camera sees.
