@@ -39,6 +39,8 @@ g = json.load(open(sys.argv[1]))["models"][0]["ground_truth"]
 assert g["detection_rate"] >= 0.8, g
 assert g["centre_error_mm"]["median"] < 5, g
 assert g["rotation_error_deg"]["median"] < 2, g
+assert g["clear"] == {"frames": 30, "found": g["found"]} and g["occluded"]["frames"] == 0, g
+assert g["poses_over_20mm_or_5deg"] == 0, g
 PY
 
 # Batch: one broken capture does not stop the others; exit 1 names it.
