@@ -60,8 +60,10 @@ void DrawDetection(const Detection& d, const Model& model, const RectifiedStereo
     const Eigen::Vector3d t = d.camera_from_object.block<3, 1>(0, 3);
     std::snprintf(caption, sizeof(caption),
                   "%s: found%s, %d inliers (%d stereo), t = (%.3f, %.3f, %.3f) m", d.model.c_str(),
-                  d.left_only ? " (left-only)" : "", d.inliers, d.stereo_inliers, t.x(), t.y(),
-                  t.z());
+                  d.left_only    ? " (left-only)"
+                  : d.right_only ? " (right-only)"
+                                 : "",
+                  d.inliers, d.stereo_inliers, t.x(), t.y(), t.z());
   } else {
     std::snprintf(caption, sizeof(caption), "%s: not found (%d matches)", d.model.c_str(),
                   d.matches);

@@ -4,7 +4,9 @@
 // circle, the features assigned to the object (the final inliers) as thick green circles, the
 // search window as a green rectangle, and, when found, the object's axes (x red, y green, z blue,
 // drawn at the object origin) and each grasp (its approach axis as a line to the grasp point,
-// the gripper's closing axis as a bar of its opening width) plus a one-line caption.
+// the gripper's closing axis as a bar of its opening width) plus a one-line caption. A pose of
+// the right-camera fallback ("right-only" in the caption) draws its right-image inliers where
+// the pose projects them into the left image (behind the occluder the left camera sees).
 #pragma once
 
 #include <opencv2/core.hpp>
