@@ -297,6 +297,17 @@ void PoseFromCv(const cv::Mat& rvec, const cv::Mat& tvec, Eigen::Matrix3d* R, Ei
   *t << tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2);
 }
 
+// The model points and left pixels of the correspondences `subset` of `c`, as OpenCV's PnP
+// solvers take them.
+void ToCvPoints(const std::vector<Correspondence>& c, const std::vector<int>& subset,
+                std::vector<cv::Point3f>* object_points, std::vector<cv::Point2f>* image_points) {
+  for (int i : subset) {
+    const Eigen::Vector3d& p = c[i].point_in_object;
+    object_points->emplace_back(p.x(), p.y(), p.z());
+    image_points->emplace_back(c[i].left_px.x(), c[i].left_px.y());
+  }
+}
+
 // cv::solvePnPRansac on the left pixels of the correspondences `subset` of `c`; the inliers as
 // indices into `c`. False when it fails or throws (degenerate samples, e.g. collinear points).
 bool PnpRansac(const std::vector<Correspondence>& c, const std::vector<int>& subset,
@@ -304,11 +315,7 @@ bool PnpRansac(const std::vector<Correspondence>& c, const std::vector<int>& sub
                int flags, Eigen::Matrix3d* R, Eigen::Vector3d* t, std::vector<int>* inliers) {
   std::vector<cv::Point3f> object_points;
   std::vector<cv::Point2f> image_points;
-  for (int i : subset) {
-    const Eigen::Vector3d& p = c[i].point_in_object;
-    object_points.emplace_back(p.x(), p.y(), p.z());
-    image_points.emplace_back(c[i].left_px.x(), c[i].left_px.y());
-  }
+  ToCvPoints(c, subset, &object_points, &image_points);
   cv::Mat rvec, tvec;
   inliers->clear();
   bool ok = false;
@@ -1399,11 +1406,7 @@ Detection Detector::Impl::DetectModelOneCamera(
   if (accept) {
     std::vector<cv::Point3f> op;
     std::vector<cv::Point2f> ip;
-    for (int i : use) {
-      const Eigen::Vector3d& p = corr[i].point_in_object;
-      op.emplace_back(p.x(), p.y(), p.z());
-      ip.emplace_back(corr[i].left_px.x(), corr[i].left_px.y());
-    }
+    ToCvPoints(corr, use, &op, &ip);
     std::vector<cv::Mat> rvecs, tvecs;
     try {
       cv::solvePnPGeneric(op, ip, cv::Mat(rectified.K()), cv::noArray(), rvecs, tvecs, false,
