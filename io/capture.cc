@@ -172,41 +172,109 @@ class SideBySideFilesCapture : public CaptureBase {
   std::vector<std::string> files_;  // Relative to path_.
 };
 
-// A side-by-side video. OpenCV's decoder is not thread-safe: Read() serialises on a mutex and
-// reads sequentially when frames are asked for in order (seeks otherwise).
+// Frames of one video file, decoded exactly: frame i is the i-th frame the decoder returns from
+// the start (container seeks are inexact for some codecs). Frames asked for in order, or out of
+// order within the last `kCache` decoded ones (what two workers reading neighbouring frames do),
+// cost one decode; an earlier frame reopens the file and decodes forward. Thread-safe (a mutex).
+class ExactVideoReader {
+ public:
+  explicit ExactVideoReader(std::string path) : path_(std::move(path)) {}
+
+  const std::string& path() const { return path_; }
+
+  cv::Mat Get(size_t i) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [index, image] : cache_) {
+      if (index == i) return image;
+    }
+    if (!video_.isOpened() || i < next_) Reopen();
+    while (next_ <= i) {
+      cv::Mat image;
+      bool ok = false;
+      try {
+        ok = video_.read(image) && !image.empty();
+      } catch (const cv::Exception& e) {
+        throw Error(path_ + ": cannot decode frame " + std::to_string(next_) + " (" + e.err + ")");
+      }
+      if (!ok) {
+        video_.release();
+        throw Error(path_ + ": cannot read frame " + std::to_string(next_) +
+                    " (the video ends or is damaged there)");
+      }
+      cache_.emplace_back(next_++, image);
+      if (cache_.size() > kCache) cache_.erase(cache_.begin());
+    }
+    return cache_.back().second;
+  }
+
+ private:
+  static constexpr size_t kCache = 8;
+
+  void Reopen() {
+    video_.release();
+    bool ok = false;
+    try {
+      ok = video_.open(path_);
+    } catch (const cv::Exception& e) {
+      throw Error(path_ + ": cannot open the video (" + e.err + ")");
+    }
+    if (!ok) throw Error(path_ + ": cannot open the video");
+    next_ = 0;
+    cache_.clear();
+  }
+
+  std::string path_;
+  std::mutex mutex_;
+  cv::VideoCapture video_;
+  size_t next_ = 0;
+  std::vector<std::pair<size_t, cv::Mat>> cache_;
+};
+
+// A side-by-side video.
 class SideBySideVideoCapture : public CaptureBase {
  public:
-  SideBySideVideoCapture(CaptureInfo info, std::string video_path)
-      : CaptureBase(std::move(info)), video_path_(std::move(video_path)) {}
+  SideBySideVideoCapture(CaptureInfo info, const std::string& video_path)
+      : CaptureBase(std::move(info)), video_(std::make_unique<ExactVideoReader>(video_path)) {}
 
   std::string LeftImageName(size_t i) const override { return "left/" + frame_names_.at(i); }
   std::string RightImageName(size_t i) const override { return "right/" + frame_names_.at(i); }
 
   StereoFrame Read(size_t i) const override {
-    if (i >= size()) throw Error(video_path_ + ": frame " + std::to_string(i) + " out of range");
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!video_.isOpened() && !video_.open(video_path_)) {
-      throw Error(video_path_ + ": cannot open the video");
-    }
-    if (next_ != i) {
-      video_.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(i));
-      next_ = i;
-    }
-    cv::Mat image;
-    if (!video_.read(image) || image.empty()) {
-      next_ = static_cast<size_t>(-1);
-      throw Error(video_path_ + ": cannot read frame " + std::to_string(i));
-    }
-    ++next_;
-    return SplitSideBySide(image, frame_names_[i], calibration_,
-                           video_path_ + " frame " + std::to_string(i));
+    if (i >= size()) throw Error(video_->path() + ": frame " + std::to_string(i) + " out of range");
+    return SplitSideBySide(video_->Get(i), frame_names_[i], calibration_,
+                           video_->path() + " frame " + std::to_string(i));
   }
 
  private:
-  std::string video_path_;
-  mutable std::mutex mutex_;
-  mutable cv::VideoCapture video_;
-  mutable size_t next_ = static_cast<size_t>(-1);
+  std::unique_ptr<ExactVideoReader> video_;
+};
+
+// Two video files, frame i of the left one paired with frame i of the right one.
+class TwoVideoCapture : public CaptureBase {
+ public:
+  TwoVideoCapture(CaptureInfo info, const std::string& left, const std::string& right)
+      : CaptureBase(std::move(info)),
+        left_(std::make_unique<ExactVideoReader>(left)),
+        right_(std::make_unique<ExactVideoReader>(right)) {}
+
+  std::string LeftImageName(size_t i) const override { return "left/" + frame_names_.at(i); }
+  std::string RightImageName(size_t i) const override { return "right/" + frame_names_.at(i); }
+
+  StereoFrame Read(size_t i) const override {
+    if (i >= size()) throw Error(path_ + ": frame " + std::to_string(i) + " out of range");
+    StereoFrame frame;
+    frame.name = frame_names_[i];
+    frame.left = left_->Get(i).clone();
+    frame.right = right_->Get(i).clone();
+    CheckImageSize(frame.left, calibration_.left, left_->path() + " frame " + std::to_string(i),
+                   calibration_.source);
+    CheckImageSize(frame.right, calibration_.right, right_->path() + " frame " + std::to_string(i),
+                   calibration_.source);
+    return frame;
+  }
+
+ private:
+  std::unique_ptr<ExactVideoReader> left_, right_;
 };
 
 std::string FrameNumberName(size_t i) {
@@ -421,8 +489,9 @@ std::unique_ptr<Capture> OpenSideBySideFrames(const fs::path& root, const Captur
   return std::make_unique<SideBySideFilesCapture>(std::move(info), files);
 }
 
-std::unique_ptr<Capture> OpenVideo(const fs::path& video, const fs::path& calibration_dir,
-                                   const CaptureOptions& options) {
+// Opens a video and returns its first frame and its frame count (counted by decoding: the
+// container's count can be missing or wrong).
+cv::Mat FirstFrameAndCount(const fs::path& video, size_t* count) {
   cv::VideoCapture cap;
   try {
     cap.open(video.string());
@@ -433,13 +502,19 @@ std::unique_ptr<Capture> OpenVideo(const fs::path& video, const fs::path& calibr
   cv::Mat first;
   if (!cap.read(first) || first.empty())
     throw Error(video.string() + ": cannot read the first frame");
+  *count = 1;
+  while (cap.grab()) ++*count;
+  return first;
+}
+
+std::unique_ptr<Capture> OpenVideo(const fs::path& video, const fs::path& calibration_dir,
+                                   const CaptureOptions& options) {
+  size_t count = 0;
+  const cv::Mat first = FirstFrameAndCount(video, &count);
   if (first.cols % 2 != 0) {
     throw Error(video.string() + ": side-by-side frame width " + std::to_string(first.cols) +
                 " is odd");
   }
-  // The container's frame count can be missing or wrong: count by decoding.
-  size_t count = 1;
-  while (cap.grab()) ++count;
   CaptureInfo info;
   info.path = calibration_dir.string();
   info.layout = "side-by-side-video";
@@ -451,6 +526,48 @@ std::unique_ptr<Capture> OpenVideo(const fs::path& video, const fs::path& calibr
   AddCalibrationWarnings(info.calibration, info.calibration_format, &info.warnings);
   for (size_t i = 0; i < count; ++i) info.frame_names.push_back(FrameNumberName(i));
   return std::make_unique<SideBySideVideoCapture>(std::move(info), video.string());
+}
+
+// Two videos, left and right, frame i with frame i. Unequal lengths: the common frames are used
+// and a warning says how many were left out.
+std::unique_ptr<Capture> OpenTwoVideos(const fs::path& left, const fs::path& right,
+                                       const fs::path& calibration_dir,
+                                       const CaptureOptions& options) {
+  size_t n_left = 0, n_right = 0;
+  const cv::Mat first_left = FirstFrameAndCount(left, &n_left);
+  const cv::Mat first_right = FirstFrameAndCount(right, &n_right);
+  CaptureInfo info;
+  info.path = calibration_dir.string();
+  info.layout = "two-videos";
+  FoundCalibration cal = ReadFolderCalibration(calibration_dir, first_left.cols, first_left.rows,
+                                               options, &info.warnings);
+  info.calibration = cal.calibration;
+  info.calibration_format = cal.format;
+  CheckImageSize(first_left, info.calibration.left, left.string() + " frame 0",
+                 info.calibration.source);
+  CheckImageSize(first_right, info.calibration.right, right.string() + " frame 0",
+                 info.calibration.source);
+  if (n_left != n_right) {
+    info.warnings.push_back(calibration_dir.string() + ": " + left.filename().string() + " has " +
+                            std::to_string(n_left) + " frames and " + right.filename().string() +
+                            " " + std::to_string(n_right) + "; using the first " +
+                            std::to_string(std::min(n_left, n_right)) + " of each");
+  }
+  AddCalibrationWarnings(info.calibration, info.calibration_format, &info.warnings);
+  for (size_t i = 0; i < std::min(n_left, n_right); ++i)
+    info.frame_names.push_back(FrameNumberName(i));
+  return std::make_unique<TwoVideoCapture>(std::move(info), left.string(), right.string());
+}
+
+// The videos named left.* and right.* (case-insensitive) among `videos`, if both are there.
+bool FindLeftRightVideos(const std::vector<fs::path>& videos, fs::path* left, fs::path* right) {
+  *left = *right = fs::path();
+  for (const fs::path& v : videos) {
+    const std::string stem = Lower(v.stem().string());
+    if (stem == "left") *left = v;
+    if (stem == "right") *right = v;
+  }
+  return !left->empty() && !right->empty();
 }
 
 // One EuRoC camera: (timestamp ns, file relative to the capture root), from data.csv or the file
@@ -595,6 +712,10 @@ void CaptureOptions::Register(OptionRegistry* registry) {
       ->Add("capture.calib_unit", &calib_unit,
             "Metres per unit of the calibration's T (stereo_calib: one chessboard square)")
       .Min(0);
+  registry->Add("capture.left_video", &left_video,
+                "Left camera's video file of a two-video capture (relative to the capture folder)");
+  registry->Add("capture.right_video", &right_video,
+                "Right camera's video file of a two-video capture (relative to the capture folder)");
 }
 
 std::unique_ptr<Capture> Capture::Open(const std::string& path, const CaptureOptions& options) {
@@ -620,11 +741,26 @@ std::unique_ptr<Capture> Capture::Open(const std::string& path, const CaptureOpt
                   (fs::is_directory(p / "left") ? "left/ but no right/" : "right/ but no left/") +
                   " folder");
     }
+    if (!options.left_video.empty() || !options.right_video.empty()) {
+      if (options.left_video.empty() || options.right_video.empty())
+        throw Error("capture.left_video and capture.right_video must be given together");
+      auto resolve = [&](const std::string& name) {
+        const fs::path v = fs::path(name).is_absolute() ? fs::path(name) : p / name;
+        if (!fs::is_regular_file(v)) throw Error(v.string() + ": no such video file");
+        return v;
+      };
+      return OpenTwoVideos(resolve(options.left_video), resolve(options.right_video), p, options);
+    }
     if (fs::is_directory(p / "frames")) return OpenSideBySideFrames(p, options);
     const std::vector<fs::path> videos = ListFiles(p, IsVideoFile);
+    fs::path left_video, right_video;
+    if (FindLeftRightVideos(videos, &left_video, &right_video))
+      return OpenTwoVideos(left_video, right_video, p, options);
     if (videos.size() > 1) {
       throw Error(path + ": holds " + std::to_string(videos.size()) +
-                  " videos; pass the one to use as the capture path");
+                  " videos and none named left.* + right.*; pass the side-by-side one as the "
+                  "capture path, or name the two with --capture.left_video and "
+                  "--capture.right_video");
     }
     if (videos.size() == 1) return OpenVideo(videos.front(), p, options);
     for (const std::string& n : ListImages(p)) {
@@ -636,7 +772,7 @@ std::unique_ptr<Capture> Capture::Open(const std::string& path, const CaptureOpt
   }
   throw Error(path +
               ": no stereo images found (looked for left/ + right/, frames/, mav0/cam0 + "
-              "mav0/cam1, a side-by-side .mp4/.avi, leftNN/rightNN image pairs)");
+              "mav0/cam1, left.mp4 + right.mp4, a side-by-side .mp4/.avi, leftNN/rightNN image pairs)");
 }
 
 }  // namespace aerograsp

@@ -7,7 +7,11 @@
 //               chessboard's unit, scaled by CaptureOptions::calib_unit).
 //   zed         a ZED factory calibration SN*.conf with left/ + right/ or side-by-side frames/.
 //   side-by-side  frames/ with images twice as wide as one camera (left half = left camera),
-//               or a side-by-side video (*.mp4, *.avi) read through OpenCV.
+//               or a side-by-side video (*.mp4, *.avi, *.mov, *.mkv) read through OpenCV.
+//   two-videos  left.mp4 + right.mp4 (any of those extensions; or any two files named with
+//               CaptureOptions::left_video / right_video), frame i of one with frame i of the
+//               other, plus a calibration in the folder. Frames are decoded exactly in order
+//               (no container seeks) and named 000000.png, 000001.png, ... by their index.
 //   euroc       the EuRoC/ASL layout mav0/cam0, mav0/cam1 (sensor.yaml with T_BS, pairing by
 //               timestamp), or a Kalibr camchain (camchain*.yaml) next to it.
 // Frames are named by the left image's file name (e.g. "000012.png"). Every problem — unpaired or
@@ -32,6 +36,10 @@ struct CaptureOptions {
   // Metres per unit of the calibration's translation (OpenCV stereo_calib writes chessboard
   // squares; a 25 mm square means 0.025).
   double calib_unit = 1.0;
+  // Two-video captures whose files are not named left.* / right.*: the two files, relative to
+  // the capture folder or absolute. Both or neither.
+  std::string left_video;
+  std::string right_video;
 
   bool Check(std::string* error) const;
   void Register(OptionRegistry* registry);
@@ -53,11 +61,12 @@ class Capture {
 
   const std::string& path() const { return path_; }
   // "<layout>" for the aerograsp layout with calibration.yaml, else "<layout>+<calibration>":
-  // "folders", "folders+zed-conf", "flat-pairs+opencv-stereo-calib", "euroc",
+  // "folders", "folders+zed-conf", "flat-pairs+opencv-stereo-calib", "euroc", "two-videos",
   // "euroc+kalibr-camchain", "side-by-side+zed-conf", "side-by-side-video", ...
   const std::string& format() const { return format_; }
   // Image layout: "folders" (left/ + right/), "flat-pairs" (leftNN.jpg + rightNN.jpg in one
-  // folder), "side-by-side" (frames/), "side-by-side-video", "euroc" (mav0/cam0 + mav0/cam1).
+  // folder), "side-by-side" (frames/), "side-by-side-video", "two-videos", "euroc" (mav0/cam0 +
+  // mav0/cam1).
   const std::string& layout() const { return layout_; }
   // Calibration source: "calibration.yaml", "opencv-stereo-calib", "zed-conf", "euroc-sensor-yaml",
   // "kalibr-camchain".

@@ -254,6 +254,93 @@ TEST(Capture, ReadsSideBySideVideoInAnyOrderAndFromThreads) {
   }
 }
 
+// One camera's frames as an MJPG .avi: frame i has level 10 * i + 100 * camera + 5.
+void WriteLevelVideo(const fs::path& path, int frames, int camera) {
+  cv::VideoWriter writer(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10,
+                         cv::Size(64, 48), true);
+  ASSERT_TRUE(writer.isOpened()) << "OpenCV cannot write MJPG .avi here";
+  for (int i = 0; i < frames; ++i) {
+    cv::Mat bgr;
+    cv::cvtColor(Level(64, 48, i, camera), bgr, cv::COLOR_GRAY2BGR);
+    writer.write(bgr);
+  }
+}
+
+TEST(Capture, ReadsTwoVideosInSyncInAnyOrderAndFromThreads) {
+  TempDir dir;
+  WriteLevelVideo(dir.path() / "left.avi", 12, 0);
+  WriteLevelVideo(dir.path() / "right.avi", 12, 1);
+  WriteCalibrationYaml(SmallCalibration(), (dir.path() / "calibration.yaml").string());
+  const auto capture = Capture::Open(dir.str());
+  EXPECT_EQ(capture->format(), "two-videos");
+  ASSERT_EQ(capture->size(), 12u);
+  EXPECT_EQ(capture->frame_name(11), "000011.png");
+  EXPECT_EQ(capture->LeftImageName(3), "left/000003.png");
+  EXPECT_TRUE(capture->warnings().empty());
+  // Backwards, forwards, repeated: always the frame asked for, in both cameras.
+  for (size_t i : {11u, 3u, 4u, 4u, 0u, 10u, 9u, 1u}) {
+    const StereoFrame f = capture->Read(i);
+    EXPECT_NEAR(cv::mean(f.left)[0], 10.0 * i + 5, 3) << "frame " << i;
+    EXPECT_NEAR(cv::mean(f.right)[0], 10.0 * i + 105, 3) << "frame " << i;
+  }
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t) {
+    threads.emplace_back([&, t] {
+      for (int k = t; k < 12; k += 2) {
+        const StereoFrame f = capture->Read(static_cast<size_t>(k));
+        if (std::abs(cv::mean(f.left)[0] - (10.0 * k + 5)) > 3 ||
+            std::abs(cv::mean(f.right)[0] - (10.0 * k + 105)) > 3)
+          ++wrong;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0);
+  // Frame names are stable across openings.
+  EXPECT_EQ(Capture::Open(dir.str())->frame_name(7), capture->frame_name(7));
+}
+
+TEST(Capture, TwoVideosOfUnequalLengthOrOtherNames) {
+  TempDir dir;
+  WriteLevelVideo(dir.path() / "cam_a.avi", 7, 0);
+  WriteLevelVideo(dir.path() / "cam_b.avi", 5, 1);
+  WriteCalibrationYaml(SmallCalibration(), (dir.path() / "calibration.yaml").string());
+  ExpectError([&] { Capture::Open(dir.str()); }, {"none named left.* + right.*"});
+  CaptureOptions options;
+  options.left_video = "cam_a.avi";
+  options.right_video = (dir.path() / "cam_b.avi").string();
+  const auto capture = Capture::Open(dir.str(), options);
+  EXPECT_EQ(capture->format(), "two-videos");
+  ASSERT_EQ(capture->size(), 5u);
+  ASSERT_EQ(capture->warnings().size(), 1u);
+  EXPECT_NE(capture->warnings()[0].find("cam_a.avi has 7 frames and cam_b.avi 5"),
+            std::string::npos);
+  EXPECT_NEAR(cv::mean(capture->Read(4).right)[0], 145, 3);
+  options.right_video = "missing.avi";
+  ExpectError([&] { Capture::Open(dir.str(), options); }, {"missing.avi: no such video file"});
+  options.right_video.clear();
+  ExpectError([&] { Capture::Open(dir.str(), options); }, {"must be given together"});
+  // A calibration of another size is named with the video and frame.
+  WriteCalibrationYaml(SmallCalibration(80, 48), (dir.path() / "calibration.yaml").string());
+  options.right_video = "cam_b.avi";
+  ExpectError([&] { Capture::Open(dir.str(), options); }, {"cam_a.avi frame 0: image is 64x48"});
+}
+
+TEST(Capture, ReadsTheRealTeaBoxRecordingAsShipped) {
+  REQUIRE_SHARED_DATA("visp_teabox_stereo");
+  const auto capture = Capture::Open((SharedData() / "visp_teabox_stereo").string());
+  EXPECT_EQ(capture->format(), "two-videos");
+  EXPECT_EQ(capture->size(), 121u);
+  EXPECT_NEAR(capture->calibration().BaselineM(), 0.0619, 0.0005);
+  const StereoFrame last = capture->Read(120);
+  EXPECT_EQ(last.left.size(), cv::Size(640, 480));
+  // The two cameras show different images (not one file twice) that change over time.
+  const StereoFrame first = capture->Read(0);
+  EXPECT_GT(cv::norm(first.left, first.right, cv::NORM_L1) / first.left.total(), 5.0);
+  EXPECT_GT(cv::norm(first.left, last.left, cv::NORM_L1) / first.left.total(), 2.0);
+}
+
 TEST(Capture, ReadsOpenCvStereoCalibWithTheImageSizeFromTheImages) {
   REQUIRE_SHARED_DATA("stereo_chessboard");
   TempDir dir;
