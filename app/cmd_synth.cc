@@ -37,14 +37,17 @@ void RegisterSynthCommand(CLI::App& app, RunFunction* run) {
   CLI::App* cmd = app.add_subcommand(
       "synth", "Render a stereo test capture of a textured object with ground truth (gt.json)");
   cmd->add_option("OUT", state->out, "Output capture folder")->required();
-  cmd->add_option("--kind", state->options.kind, "model (orbit, plain table) | random | approach")
-      ->check(CLI::IsMember({"model", "random", "approach"}))
+  cmd->add_option("--kind", state->options.kind,
+                  "model (orbit, plain table) | random | approach | turntable (fixed rig, the "
+                  "object turns on a disc in a textured room, a hand moves through)")
+      ->check(CLI::IsMember({"model", "random", "approach", "turntable"}))
       ->capture_default_str();
   cmd->add_option("--object", state->options.object, "box | can | plainbox")
       ->check(CLI::IsMember({"box", "can", "plainbox"}))
       ->capture_default_str();
   cmd->add_option("--frames", state->options.frames,
-                  "Number of stereo frames (0: 48 for model, 40 for random, 30 for approach)")
+                  "Number of stereo frames (0: 48 for model and turntable, 40 for random, 30 for "
+                  "approach)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--size", state->size, "Image size WIDTHxHEIGHT")->capture_default_str();

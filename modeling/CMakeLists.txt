@@ -19,6 +19,7 @@ aerograsp_add_library(NAME aerograsp_modeling
     colmap_database.cc
     colmap_io.cc
     geometry.cc
+    scene_motion.cc
     segmentation.cc
     tracks.cc
   PUBLIC_LINK aerograsp_runtime Ceres::ceres

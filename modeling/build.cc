@@ -82,7 +82,7 @@ bool BuildOptions::Check(std::string* error) const {
   if (frame_step < 1) return fail("build.frame_step must be at least 1");
   if (max_descriptors_per_point < 1) return fail("build.max_descriptors_per_point must be >= 1");
   if (backend != "ceres" && backend != "colmap") return fail("build.backend must be ceres or colmap");
-  return features.Check(error) && stereo.Check(error) && tracks.Check(error) && ba.Check(error) &&
+  return features.Check(error) && stereo.Check(error) && scene.Check(error) && tracks.Check(error) && ba.Check(error) &&
          segment.Check(error) && colmap.Check(error);
 }
 
@@ -104,6 +104,7 @@ void BuildOptions::Register(OptionRegistry* r) {
                "Triangulation and bundle adjustment: in-process Ceres or the colmap program");
   features.Register(r);
   stereo.Register(r);
+  scene.Register(r);
   tracks.Register(r);
   ba.Register(r);
   segment.Register(r);
@@ -180,6 +181,24 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
                 " in " + std::to_string(frames.size()) + " frames (need " +
                 std::to_string(options.min_stable_features) + "); the object needs texture");
   }
+
+  // The kind of capture; in a moving-object capture the static room is removed.
+  clock.Restart();
+  const SceneReport scene = AnalyseScene(frames, norm_type, options.scene, threads, progress);
+  if (scene.scene == "moving-object") {
+    for (size_t f = 0; f < frames.size(); ++f) {
+      std::vector<char> keep(scene.is_static[f].size());
+      for (size_t k = 0; k < keep.size(); ++k) keep[k] = !scene.is_static[f][k];
+      KeepFeatures(&frames[f], keep);
+    }
+  }
+  timing["scene"] = clock.ElapsedSeconds();
+  summary["scene"] = {{"kind", scene.scene},
+                      {"decided", scene.decided_automatically ? "auto" : "set"},
+                      {"static_features", scene.features_static},
+                      {"static_fraction", scene.static_fraction}};
+  Message(progress, "scene: " + scene.scene + " (" + std::to_string(scene.features_static) + " of " +
+                        std::to_string(scene.features_total) + " features static)");
 
   // Stage 4: verified frame pairs.
   clock.Restart();
@@ -370,7 +389,8 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   for (int f = 0; f < n; ++f) {
     if (registered[static_cast<size_t>(f)]) reg_cams.push_back(problem.cam_from_world[static_cast<size_t>(f)]);
   }
-  const SegmentationResult seg = SegmentObject(good_xyz, reg_cams, options.segment);
+  const SegmentationResult seg =
+      SegmentObject(good_xyz, reg_cams, options.segment, scene.scene != "moving-object");
   timing["segmentation"] = clock.ElapsedSeconds();
   summary["segmentation"] = {{"mode", options.segment.mode},
                              {"up_from", seg.up_source},

@@ -21,6 +21,7 @@
 #include "modeling/colmap_backend.h"
 #include "modeling/features/features.h"
 #include "modeling/runtime/stereo_features.h"
+#include "modeling/scene_motion.h"
 #include "modeling/segmentation.h"
 #include "modeling/tracks.h"
 
@@ -50,6 +51,7 @@ struct BuildOptions {
 
   FeatureOptions features;
   StereoMatchOptions stereo;
+  SceneOptions scene;
   TrackOptions tracks;
   BundleOptions ba;
   SegmentOptions segment;

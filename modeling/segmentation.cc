@@ -118,7 +118,7 @@ void SegmentOptions::Register(OptionRegistry* r) {
 
 SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
                                  const std::vector<Rigid3>& cam_from_world,
-                                 const SegmentOptions& o) {
+                                 const SegmentOptions& o, bool cameras_orbit) {
   SegmentationResult out;
   const size_t n = pts.size();
   out.keep.assign(n, 1);
@@ -157,6 +157,17 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   for (const auto& a : axes) mean_axis += a;
   if (up.dot(mean_axis) > 0) up = -up;
   out.up_source = "camera orbit";
+  // Views that do not orbit (the object turned before a still rig, a short arc): no orbit axis;
+  // the rig is taken to be upright, and the support plane may be tilted up to 60 deg from the
+  // images' mean up direction.
+  double max_plane_tilt_deg = 25;
+  if (!cameras_orbit) {
+    Eigen::Vector3d image_down = Eigen::Vector3d::Zero();
+    for (const auto& T : cam_from_world) image_down += T.inverse().linear().col(1);
+    up = -image_down.normalized();
+    out.up_source = "image up";
+    max_plane_tilt_deg = 60;
+  }
   double orbit_radius = 0;
   for (const auto& c : centres) {
     const Eigen::Vector3d d = c - centre;
@@ -180,7 +191,7 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
       if (nrm.norm() < 1e-9) continue;
       nrm.normalize();
       if (nrm.dot(up) < 0) nrm = -nrm;
-      if (nrm.dot(up) < std::cos(25.0 * M_PI / 180.0)) continue;
+      if (nrm.dot(up) < std::cos(max_plane_tilt_deg * M_PI / 180.0)) continue;
       const double d = nrm.dot(a);
       int count = 0, below = 0;
       for (const auto& p : pts) {
@@ -222,7 +233,7 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   }
 
   if (o.mode == "auto") {
-    for (size_t i = 0; i < n; ++i) {
+    for (size_t i = 0; i < n && cameras_orbit; ++i) {
       const Eigen::Vector3d d = pts[i] - centre;
       if ((d - d.dot(up) * up).norm() > o.max_axis_distance_fraction * orbit_radius) out.keep[i] = 0;
     }

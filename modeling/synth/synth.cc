@@ -152,8 +152,12 @@ enum : int {
   kNumDistractorTextures = 4,
   kTexOccluder = 11,
   kTexCanLabel = 12,
-  kNumTextures = 13,
+  kTexDisc = 13,   // Turntable disc top.
+  kTexMover = 14,  // Turntable "hand".
+  kNumTextures = 15,
 };
+
+constexpr int kNumLabels = 7;  // SynthLabel values.
 
 std::vector<TextureSpec> TextureSpecs(const SynthObject& box) {
   const double sx = box.size_m.x(), sy = box.size_m.y(), sz = box.size_m.z();
@@ -172,6 +176,8 @@ std::vector<TextureSpec> TextureSpecs(const SynthObject& box) {
   s[10] = {kGrass, 0.7, 0.0, 1.0, 0.5, {0.85f, 0.75f, 0.7f}, 0, true};
   s[11] = {kBrick, 0.0, 0.0, 1.0, 1.0, {0.6f, 0.75f, 0.7f}, 1.0, false};         // occluder
   s[12] = {kCanLabel, 0.0, 0.0, 1.0, 1.0, none, 2 * kPi * 0.033 / 0.12, false};  // can label
+  s[13] = {kBrick, 0.1, 0.1, 0.9, 0.9, {0.32f, 0.52f, 0.82f}, 1.0, true};        // disc (wood)
+  s[14] = {kGrass, 0.0, 0.5, 0.3, 1.0, {0.62f, 0.78f, 1.0f}, 0, false, 0.8};     // hand (skin)
   return s;
 }
 
@@ -245,7 +251,7 @@ Texture LoadTexture(const TextureSpec& spec, const SynthOptions& options) {
 
 // A box transformed for one camera: ray origins are constant per camera, directions rotate.
 struct ViewBox {
-  Eigen::Matrix3d box_from_object;
+  Eigen::Matrix3d box_from_room;
   Eigen::Vector3d origin_in_box;  // Camera centre in the box frame.
   Eigen::Vector3d half;
   int textures[6];
@@ -254,13 +260,23 @@ struct ViewBox {
   cv::Rect rect;  // Pixels whose rays may hit it.
 };
 
+// A vertical cylinder (the can, the turntable disc) in its own frame: base centre at the origin,
+// z up the axis.
+struct ViewCylinder {
+  bool present = false;
+  Eigen::Matrix3d cyl_from_room = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d origin_in_cyl = Eigen::Vector3d::Zero();  // Camera centre in the cylinder frame.
+  double radius = 0, height = 0;
+  cv::Rect rect;  // Pixels whose rays may hit it.
+};
+
+// Rays are traced in the room frame (the object frame for every kind but turntable).
 struct View {
-  Eigen::Vector3d centre;  // Camera centre in the object frame.
-  Eigen::Matrix3d object_from_cam;
+  Eigen::Vector3d centre;  // Camera centre in the room frame.
+  Eigen::Matrix3d room_from_cam;
   bool textured_floor = false;
-  bool can = false;  // The object is the cylinder (else it is one of the boxes).
-  bool can_present = false;
-  cv::Rect can_rect;
+  ViewCylinder can;   // The object when it is the can.
+  ViewCylinder disc;  // The turntable disc.
   std::vector<ViewBox> boxes;
 };
 
@@ -269,9 +285,9 @@ struct Hit {
   uint8_t label = kSynthBackground;
 };
 
-bool IntersectBox(const ViewBox& b, const Eigen::Vector3d& d_obj, double* t_hit, int* face,
+bool IntersectBox(const ViewBox& b, const Eigen::Vector3d& d_room, double* t_hit, int* face,
                   Eigen::Vector3d* d_box) {
-  const Eigen::Vector3d d = b.box_from_object * d_obj;
+  const Eigen::Vector3d d = b.box_from_room * d_room;
   const Eigen::Vector3d& o = b.origin_in_box;
   double tn = -kInf, tf = kInf;
   int axis = -1;
@@ -297,10 +313,10 @@ bool IntersectBox(const ViewBox& b, const Eigen::Vector3d& d_obj, double* t_hit,
   return true;
 }
 
-// Side or top of the cylinder (the bottom disc lies on the floor and is never seen from above).
-bool IntersectCan(const SynthObject& can, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                  double* t_hit, bool* top) {
-  const double r = can.radius_m, h = can.height_m;
+// Side or top of a cylinder standing on its base (the base lies on a support and is never seen
+// from above), all in its own frame.
+bool IntersectCylinder(double r, double h, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                       double* t_hit, bool* top) {
   double best = kInf;
   const double a = d.x() * d.x() + d.y() * d.y();
   if (a > 1e-18) {
@@ -365,8 +381,8 @@ bool SynthOptions::Check(std::string* error) const {
     if (error) *error = m;
     return false;
   };
-  if (kind != "model" && kind != "random" && kind != "approach") {
-    return fail("synth: kind '" + kind + "' is not one of model, random, approach");
+  if (kind != "model" && kind != "random" && kind != "approach" && kind != "turntable") {
+    return fail("synth: kind '" + kind + "' is not one of model, random, approach, turntable");
   }
   if (object != "box" && object != "can" && object != "plainbox") {
     return fail("synth: object '" + object + "' is not one of box, can, plainbox");
@@ -402,6 +418,8 @@ bool SynthOptions::Check(std::string* error) const {
   if (!(light_elevation_deg > 0 && light_elevation_deg <= 90))
     return fail("synth.light_elevation_deg must be in (0, 90]");
   if (!(ambient >= 0 && ambient <= 1)) return fail("synth.ambient must be in [0, 1]");
+  if (turntable_room_dominates && kind != "turntable")
+    return fail("synth.turntable_room_dominates applies to kind turntable only");
   if (format != "png" && format != "jpg") return fail("synth.format must be png or jpg");
   if (jpeg_quality < 1 || jpeg_quality > 100) return fail("synth.jpeg_quality must be in [1, 100]");
   return true;
@@ -415,11 +433,14 @@ void SynthOptions::Register(OptionRegistry* r) {
       .Range(0, 10);
   r->Add("synth.distortion_k1", &distortion_k1, "Radial distortion k1 of the left camera")
       .Range(-0.3, 0.3);
-  r->Add("synth.orbit_radius_m", &orbit_radius_m, "model: camera distance to the object centre, m")
+  r->Add("synth.orbit_radius_m", &orbit_radius_m,
+         "model/turntable: camera distance to the object centre, m")
       .Min(0.2);
-  r->Add("synth.elevation_deg", &elevation_deg, "model: orbit elevation above the floor, deg")
+  r->Add("synth.elevation_deg", &elevation_deg,
+         "model/turntable: camera elevation above the floor, deg")
       .Range(5, 85);
-  r->Add("synth.orbit_span_deg", &orbit_span_deg, "model: azimuth covered by the orbit, deg")
+  r->Add("synth.orbit_span_deg", &orbit_span_deg,
+         "model: azimuth covered by the orbit; turntable: angle the object turns, deg")
       .Range(1, 360);
   r->Add("synth.min_distance_m", &min_distance_m, "random/approach: nearest camera distance, m")
       .Min(0.2);
@@ -429,8 +450,12 @@ void SynthOptions::Register(OptionRegistry* r) {
       .Range(0, 1);
   r->Add("synth.absent_ratio", &absent_ratio, "random: fraction of frames without the object")
       .Range(0, 1);
-  r->Add("synth.distractors", &distractors, "random/approach: distractor boxes on the floor")
+  r->Add("synth.distractors", &distractors,
+         "random/approach/turntable: distractor boxes on the floor")
       .Range(0, 12);
+  r->Add(
+      "synth.turntable_room_dominates", &turntable_room_dominates,
+      "turntable: rig 2.4x farther away, twice the distractors: the static room fills the image");
   r->Add("synth.samples_per_axis", &samples_per_axis, "Anti-aliasing rays per pixel = this squared")
       .Range(1, 4);
   r->Add("synth.noise_sigma", &noise_sigma, "Gaussian sensor noise, grey levels").Range(0, 50);
@@ -550,13 +575,16 @@ struct SynthRenderer::Impl {
   cv::Vec3f sky{0.85f, 0.78f, 0.72f};
   cv::Vec3f white{0.86f, 0.86f, 0.84f};
   cv::Vec3f can_top{0.68f, 0.70f, 0.72f};
+  cv::Vec3f disc_side{0.16f, 0.25f, 0.36f};
   double floor_tile_m = 0.8;
   std::array<cv::Vec3d, 2> gains{cv::Vec3d(1, 1, 1), cv::Vec3d(1.02, 1.01, 0.99)};
 
   const SynthRenderer* owner = nullptr;
 
   Eigen::Isometry3d CamFromObject(const SynthFrameTruth& f, int cam) const;
-  View MakeView(const SynthFrameTruth& f, int cam, bool with_distractors, bool with_occluder,
+  // with_scene: the distractors and the turntable disc; with_occluders: the occluder card and
+  // the mover.
+  View MakeView(const SynthFrameTruth& f, int cam, bool with_scene, bool with_occluders,
                 bool with_object) const;
   cv::Rect ProjectedRect(const std::vector<Eigen::Vector3d>& points_in_object,
                          const Eigen::Isometry3d& cam_from_object, int cam) const;
@@ -591,14 +619,16 @@ std::vector<Eigen::Vector3d> BoxEdgePoints(const Eigen::Isometry3d& object_from_
   return pts;
 }
 
-std::vector<Eigen::Vector3d> CanEdgePoints(const SynthObject& can) {
+// Rim points of a cylinder (its frame: base centre, z up), optionally mapped by `to`.
+std::vector<Eigen::Vector3d> CylinderEdgePoints(double radius, double height,
+                                                const Eigen::Isometry3d& to) {
   std::vector<Eigen::Vector3d> pts;
-  for (double h : {0.0, can.height_m}) {
+  for (double h : {0.0, height}) {
     for (int i = 0; i < 64; ++i) {
       const double a = 2 * kPi * i / 64;
       // Slightly outside the rim so chords between samples still bound the circle.
-      const double r = can.radius_m / std::cos(kPi / 64);
-      pts.emplace_back(r * std::cos(a), r * std::sin(a), h);
+      const double r = radius / std::cos(kPi / 64);
+      pts.push_back(to * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), h));
     }
   }
   return pts;
@@ -717,52 +747,69 @@ cv::Rect SynthRenderer::Impl::ProjectedRect(const std::vector<Eigen::Vector3d>& 
   return r & full;
 }
 
-View SynthRenderer::Impl::MakeView(const SynthFrameTruth& f, int cam, bool with_distractors,
-                                   bool with_occluder, bool with_object) const {
+View SynthRenderer::Impl::MakeView(const SynthFrameTruth& f, int cam, bool with_scene,
+                                   bool with_occluders, bool with_object) const {
   const Eigen::Isometry3d cam_from_object = CamFromObject(f, cam);
+  const Eigen::Isometry3d cam_from_room = cam_from_object * f.room_from_object.inverse();
   View v;
-  v.object_from_cam = cam_from_object.linear().transpose();
-  v.centre = -v.object_from_cam * cam_from_object.translation();
+  v.room_from_cam = cam_from_room.linear().transpose();
+  v.centre = -v.room_from_cam * cam_from_room.translation();
   v.textured_floor = owner->options_.kind != "model";
   const SynthObject& obj = owner->object_;
   auto add_box = [&](const SynthBox& box, uint8_t label, bool per_face) {
     ViewBox b;
-    const Eigen::Isometry3d box_from_object = box.object_from_box.inverse();
-    b.box_from_object = box_from_object.linear();
-    b.origin_in_box = box_from_object * v.centre;
+    const Eigen::Isometry3d box_from_room = box.object_from_box.inverse();
+    b.box_from_room = box_from_room.linear();
+    b.origin_in_box = box_from_room * v.centre;
     b.half = 0.5 * box.size_m;
     for (int i = 0; i < 6; ++i) {
       b.textures[i] = per_face && box.texture >= 0 ? box.texture + i : box.texture;
     }
     b.tiled_faces = !per_face;
     b.label = label;
-    b.rect = ProjectedRect(BoxEdgePoints(box.object_from_box, box.size_m), cam_from_object, cam);
+    b.rect = ProjectedRect(BoxEdgePoints(box.object_from_box, box.size_m), cam_from_room, cam);
     if (!b.rect.empty()) v.boxes.push_back(b);
+  };
+  // A vertical cylinder posed in the object frame (its own frame: base centre, z up).
+  auto cylinder = [&](double radius, double height, const Eigen::Isometry3d& object_from_cyl) {
+    ViewCylinder c;
+    const Eigen::Isometry3d room_from_cyl = f.room_from_object * object_from_cyl;
+    c.present = true;
+    c.cyl_from_room = room_from_cyl.linear().transpose();
+    c.origin_in_cyl = room_from_cyl.inverse() * v.centre;
+    c.radius = radius;
+    c.height = height;
+    c.rect =
+        ProjectedRect(CylinderEdgePoints(radius, height, object_from_cyl), cam_from_object, cam);
+    return c;
   };
   if (with_object && f.object_present) {
     if (obj.IsBox()) {
       SynthBox box;
-      box.object_from_box.translation() = obj.Centre();
+      box.object_from_box = f.room_from_object * Eigen::Translation3d(obj.Centre());
       box.size_m = obj.size_m;
       box.texture = obj.kind == SynthObjectKind::kBox ? kTexBoxPosX : -1;
       add_box(box, kSynthObject, true);
     } else {
-      v.can = true;
-      v.can_present = true;
-      v.can_rect = ProjectedRect(CanEdgePoints(obj), cam_from_object, cam);
+      v.can = cylinder(obj.radius_m, obj.height_m, Eigen::Isometry3d::Identity());
     }
   }
-  if (with_distractors) {
+  if (with_scene) {
     for (const SynthBox& d : owner->distractors_) add_box(d, kSynthDistractor, false);
+    if (owner->moving_object()) {
+      v.disc = cylinder(kSynthDiscRadiusM, kSynthDiscThicknessM,
+                        Eigen::Isometry3d(Eigen::Translation3d(0, 0, -kSynthDiscThicknessM)));
+    }
   }
-  if (with_occluder && f.occluded) add_box(f.occluder, kSynthOccluder, false);
+  if (with_occluders && f.occluded) add_box(f.occluder, kSynthOccluder, false);
+  if (with_occluders && f.mover_present) add_box(f.mover, kSynthMover, false);
   return v;
 }
 
 Hit SynthRenderer::Impl::Trace(const View& v, const Eigen::Vector3d& d, double angle, int px,
                                int py, cv::Vec3f* colour) const {
   Hit hit;
-  enum { kNone, kFloor, kBox, kCan } what = kNone;
+  enum { kNone, kFloor, kBox, kCylinder } what = kNone;
   if (d.z() < -1e-12) {
     hit.t = -v.centre.z() / d.z();
     hit.label = kSynthFloor;
@@ -785,15 +832,21 @@ Hit SynthRenderer::Impl::Trace(const View& v, const Eigen::Vector3d& d, double a
       d_box = db;
     }
   }
-  bool can_top = false;
-  if (v.can_present && v.can_rect.contains(cv::Point(px, py))) {
+  const ViewCylinder* cylinder = nullptr;
+  bool cylinder_top = false;
+  Eigen::Vector3d d_cyl = Eigen::Vector3d::Zero();
+  for (const ViewCylinder* c : {&v.can, &v.disc}) {
+    if (!c->present || !c->rect.contains(cv::Point(px, py))) continue;
+    const Eigen::Vector3d dc = c->cyl_from_room * d;
     double t;
     bool top;
-    if (IntersectCan(owner->object_, v.centre, d, &t, &top) && t < hit.t) {
+    if (IntersectCylinder(c->radius, c->height, c->origin_in_cyl, dc, &t, &top) && t < hit.t) {
       hit.t = t;
-      hit.label = kSynthObject;
-      what = kCan;
-      can_top = top;
+      hit.label = c == &v.can ? kSynthObject : kSynthSupport;
+      what = kCylinder;
+      cylinder = c;
+      cylinder_top = top;
+      d_cyl = dc;
     }
   }
   if (!colour) return hit;
@@ -822,7 +875,7 @@ Hit SynthRenderer::Impl::Trace(const View& v, const Eigen::Vector3d& d, double a
     const ViewBox& b = v.boxes[box_index];
     const FaceFrame& ff = BoxFaces()[face];
     const Eigen::Vector3d pb = b.origin_in_box + hit.t * d_box;
-    normal = b.box_from_object.transpose() * ff.n;
+    normal = b.box_from_room.transpose() * ff.n;
     const double half_u = std::abs(ff.u.dot(b.half)), half_v = std::abs(ff.v.dot(b.half));
     const double u = 0.5 + 0.5 * ff.u.dot(pb) / half_u, w = 0.5 + 0.5 * ff.v.dot(pb) / half_v;
     const int tex = b.textures[face];
@@ -833,19 +886,35 @@ Hit SynthRenderer::Impl::Trace(const View& v, const Eigen::Vector3d& d, double a
       const double density = std::max(t.width() / (2 * half_u), t.height() / (2 * half_v));
       albedo = SampleTexture(t, u, w, lod_for(density), Wrap::kClamp);
     }
-  } else {
+  } else if (cylinder == &v.can) {
     const SynthObject& can = owner->object_;
-    if (can_top) {
-      normal = Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d pc = cylinder->origin_in_cyl + hit.t * d_cyl;
+    if (cylinder_top) {
+      normal = cylinder->cyl_from_room.transpose() * Eigen::Vector3d::UnitZ();
       albedo = this->can_top;
     } else {
-      normal = Eigen::Vector3d(p.x(), p.y(), 0).normalized();
-      double phi = std::atan2(p.y(), p.x());
+      normal =
+          cylinder->cyl_from_room.transpose() * Eigen::Vector3d(pc.x(), pc.y(), 0).normalized();
+      double phi = std::atan2(pc.y(), pc.x());
       if (phi < 0) phi += 2 * kPi;
       const Texture& t = textures[kTexCanLabel];
       const double density = t.height() / can.height_m;
-      albedo = SampleTexture(t, phi / (2 * kPi), (can.height_m - p.z()) / can.height_m,
+      albedo = SampleTexture(t, phi / (2 * kPi), (can.height_m - pc.z()) / can.height_m,
                              lod_for(density), Wrap::kRepeat);
+    }
+  } else {
+    // The turntable disc: the wood photograph on top (turning with it), plain dark rim.
+    const Eigen::Vector3d pc = cylinder->origin_in_cyl + hit.t * d_cyl;
+    if (cylinder_top) {
+      normal = cylinder->cyl_from_room.transpose() * Eigen::Vector3d::UnitZ();
+      const Texture& t = textures[kTexDisc];
+      const double size = 2 * cylinder->radius;
+      albedo = SampleTexture(t, 0.5 + pc.x() / size, 0.5 - pc.y() / size, lod_for(t.width() / size),
+                             Wrap::kClamp);
+    } else {
+      normal =
+          cylinder->cyl_from_room.transpose() * Eigen::Vector3d(pc.x(), pc.y(), 0).normalized();
+      albedo = disc_side;
     }
   }
   const double shade = owner->options_.ambient + 0.75 * std::max(0.0, normal.dot(light_dir));
@@ -855,7 +924,7 @@ Hit SynthRenderer::Impl::Trace(const View& v, const Eigen::Vector3d& d, double a
 
 int SynthRenderer::Impl::CountObjectPixels(const View& v, int cam, int stride) const {
   const CameraIntrinsics& intr = cam == 0 ? owner->calibration_.left : owner->calibration_.right;
-  cv::Rect rect = v.can_present ? v.can_rect : cv::Rect();
+  cv::Rect rect = v.can.present ? v.can.rect : cv::Rect();
   for (const ViewBox& b : v.boxes) {
     if (b.label == kSynthObject) rect = b.rect;
   }
@@ -863,7 +932,7 @@ int SynthRenderer::Impl::CountObjectPixels(const View& v, int cam, int stride) c
   for (int y = rect.y + (stride - rect.y % stride) % stride; y < rect.br().y; y += stride) {
     for (int x = rect.x + (stride - rect.x % stride) % stride; x < rect.br().x; x += stride) {
       const float* r = &rays[cam][2 * (static_cast<size_t>(y) * intr.width + x) * samples];
-      const Eigen::Vector3d d = v.object_from_cam * Eigen::Vector3d(r[0], r[1], 1).normalized();
+      const Eigen::Vector3d d = v.room_from_cam * Eigen::Vector3d(r[0], r[1], 1).normalized();
       if (Trace(v, d, 0, x, y, nullptr).label == kSynthObject) ++count;
     }
   }
@@ -887,17 +956,17 @@ void SynthRenderer::Impl::RenderCamera(const SynthFrameTruth& f, int cam, cv::Ma
           for (int x = 0; x < w; ++x) {
             const float* r = &rays[cam][2 * (static_cast<size_t>(y) * w + x) * n];
             cv::Vec3f sum(0, 0, 0);
-            int counts[5] = {0, 0, 0, 0, 0};
+            int counts[kNumLabels] = {};
             for (int k = 0; k < n; ++k) {
               const Eigen::Vector3d d =
-                  v.object_from_cam * Eigen::Vector3d(r[2 * k], r[2 * k + 1], 1).normalized();
+                  v.room_from_cam * Eigen::Vector3d(r[2 * k], r[2 * k + 1], 1).normalized();
               cv::Vec3f c;
               ++counts[Trace(v, d, angle, x, y, &c).label];
               sum += c;
             }
             out[x] = sum * (1.0f / n);
             int best = 0;
-            for (int l = 1; l < 5; ++l) {
+            for (int l = 1; l < kNumLabels; ++l) {
               if (counts[l] > counts[best]) best = l;
             }
             lab[x] = static_cast<uint8_t>(best);
@@ -927,6 +996,7 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   calibration_ = MakeSynthCalibration(options_);
   object_ = MakeSynthObject(options_.object);
   const bool scene = options_.kind != "model";
+  const bool turntable = moving_object();
   const double le = Rad(options_.light_elevation_deg), la = Rad(options_.light_azimuth_deg);
   impl_->light_dir =
       Eigen::Vector3d(std::cos(le) * std::cos(la), std::cos(le) * std::sin(la), std::sin(le));
@@ -943,6 +1013,10 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     needed.push_back(kTexFloor);
     for (int i = 0; i < kNumDistractorTextures; ++i) needed.push_back(kTexDistractor0 + i);
     needed.push_back(kTexOccluder);
+  }
+  if (turntable) {
+    needed.push_back(kTexDisc);
+    needed.push_back(kTexMover);
   }
   for (int i : needed) impl_->textures[i] = LoadTexture(specs[i], options_);
 
@@ -976,10 +1050,64 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     impl_->ray_angle[cam] = 1.0 / (intr.fx * options_.samples_per_axis);
   }
 
+  // turntable: the fixed rig looks at the object's centre from the room's -y side.
+  const double rig_distance =
+      options_.orbit_radius_m * (options_.turntable_room_dominates ? 2.4 : 1.0);
+  const Eigen::Vector3d room_target(0, 0, kSynthDiscThicknessM + object_.Centre().z());
+  if (turntable) {
+    const double el = Rad(options_.elevation_deg);
+    left_from_room_ =
+        LookAt(room_target + rig_distance * Eigen::Vector3d(0, -std::cos(el), std::sin(el)),
+               room_target, 0);
+  }
+
   // Distractor boxes around the object (approach: none in the corridor the camera comes down).
   Rng scene_rng(StreamSeed(options_.seed, kStreamScene, 0));
   const double approach_azimuth = scene_rng.Uniform(0, 2 * kPi);
-  if (scene) {
+  if (turntable) {
+    // Around the disc, each inside the left image and never between the rig and the object.
+    const int count = options_.turntable_room_dominates ? std::min(12, 2 * options_.distractors)
+                                                        : options_.distractors;
+    const double ring_max = std::max(0.45, 0.9 * rig_distance);
+    const CameraIntrinsics& L = calibration_.left;
+    const double reach = object_.IsBox() ? 0.5 * object_.size_m.head<2>().norm() : object_.radius_m;
+    const cv::Rect object_rect = impl_->ProjectedRect(
+        CylinderEdgePoints(reach, object_.Height(),
+                           Eigen::Isometry3d(Eigen::Translation3d(0, 0, kSynthDiscThicknessM))),
+        left_from_room_, 0);
+    const double object_far = (left_from_room_ * room_target).norm() + reach;
+    for (int i = 0, attempts = 0; i < count && attempts < 4000; ++attempts) {
+      SynthBox b;
+      b.size_m = Eigen::Vector3d(scene_rng.Uniform(0.06, 0.14), scene_rng.Uniform(0.05, 0.12),
+                                 scene_rng.Uniform(0.04, 0.12));
+      const double ring = scene_rng.Uniform(kSynthDiscRadiusM + 0.06, ring_max);
+      const double az = scene_rng.Uniform(0, 2 * kPi), yaw = scene_rng.Uniform(0, kPi);
+      const Eigen::Vector3d c(ring * std::cos(az), ring * std::sin(az), 0.5 * b.size_m.z());
+      const double radius = 0.5 * b.size_m.head<2>().norm();
+      bool clear = ring > kSynthDiscRadiusM + radius + 0.03;
+      for (const SynthBox& o : distractors_) {
+        clear = clear && (o.object_from_box.translation() - c).head<2>().norm() >
+                             radius + 0.5 * o.size_m.head<2>().norm() + 0.02;
+      }
+      if (!clear) continue;
+      b.object_from_box.linear() =
+          Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      b.object_from_box.translation() = c;
+      const Eigen::Vector3d q = left_from_room_ * c;
+      if (q.z() < 0.1) continue;
+      const double x = q.x() / q.z(), y = q.y() / q.z();
+      if (x * x + y * y > 0.8 * impl_->max_radius[0] * impl_->max_radius[0]) continue;
+      const cv::Point2d uv = Distort(L, x, y);
+      const double mx = 0.06 * L.width, my = 0.06 * L.height;
+      if (uv.x < mx || uv.y < my || uv.x > L.width - mx || uv.y > L.height - my) continue;
+      const cv::Rect r =
+          impl_->ProjectedRect(BoxEdgePoints(b.object_from_box, b.size_m), left_from_room_, 0);
+      if ((r & object_rect).area() > 0 && q.norm() - 0.5 * b.size_m.norm() < object_far) continue;
+      b.texture = kTexDistractor0 + i % kNumDistractorTextures;
+      distractors_.push_back(b);
+      ++i;
+    }
+  } else if (scene) {
     for (int i = 0, attempts = 0; i < options_.distractors && attempts < 1000; ++attempts) {
       SynthBox b;
       b.size_m = Eigen::Vector3d(scene_rng.Uniform(0.06, 0.14), scene_rng.Uniform(0.05, 0.12),
@@ -1007,8 +1135,23 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     }
   }
 
-  // Frames.
+  // turntable: the "hand" comes in from one side (seeded), nears the disc's rim and leaves
+  // towards the back, on a quadratic curve through the three points, in frames [mover_first,
+  // mover_last].
   const int n = options_.FrameCount();
+  const int mover_first = static_cast<int>(std::lround(0.30 * (n - 1)));
+  const int mover_last = static_cast<int>(std::lround(0.65 * (n - 1)));
+  std::array<Eigen::Vector3d, 3> mover_curve;
+  if (turntable) {
+    const double side = scene_rng.Uniform() < 0.5 ? -1.0 : 1.0;
+    const double k = rig_distance / 0.5;  // Start and end outside the view.
+    const Eigen::Vector3d start(side * 0.62 * k, -0.10 * k, 0.20);
+    const Eigen::Vector3d nearest(side * 0.20, -0.05, 0.13 + scene_rng.Uniform(0.0, 0.02));
+    const Eigen::Vector3d end(side * 0.55 * k, 0.35 * k, 0.22);
+    mover_curve = {start, 2 * nearest - 0.5 * (start + end), end};
+  }
+
+  // Frames.
   const std::string ext = "." + options_.format;
   std::vector<int> role(n, 0);  // 0 plain, 1 occluded, 2 absent.
   if (options_.kind == "random") {
@@ -1070,6 +1213,26 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
                                           std::sin(el));
       const Eigen::Vector3d aim = centre + Eigen::Vector3d(0, 0, 0.01 * std::sin(2 * kPi * s));
       f.left_from_object = LookAt(c, aim, Rad(3) * std::sin(2 * kPi * 0.8 * s));
+    } else if (turntable) {
+      const double theta = -0.5 * kPi - Rad(options_.orbit_span_deg) * i / n;
+      f.room_from_object = Eigen::Translation3d(0, 0, kSynthDiscThicknessM) *
+                           Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ());
+      f.left_from_object = left_from_room_ * f.room_from_object;
+      if (n >= 4 && i >= mover_first && i <= mover_last) {
+        const double s = static_cast<double>(i - mover_first) / (mover_last - mover_first);
+        const Eigen::Vector3d p = (1 - s) * (1 - s) * mover_curve[0] +
+                                  2 * s * (1 - s) * mover_curve[1] + s * s * mover_curve[2];
+        f.mover_present = true;
+        f.mover.size_m = Eigen::Vector3d(0.16, 0.08, 0.035);
+        f.mover.texture = kTexMover;
+        // Long axis towards the turntable's axis, tipped down a little, wobbling.
+        f.mover.object_from_box.linear() =
+            (Eigen::AngleAxisd(std::atan2(-p.y(), -p.x()), Eigen::Vector3d::UnitZ()) *
+             Eigen::AngleAxisd(Rad(15), Eigen::Vector3d::UnitY()) *
+             Eigen::AngleAxisd(Rad(10) * std::sin(2 * kPi * s), Eigen::Vector3d::UnitX()))
+                .toRotationMatrix();
+        f.mover.object_from_box.translation() = p;
+      }
     } else {
       // Independent views; keep the object inside both images and mostly clear of distractors.
       SynthFrameTruth probe_frame = f;
@@ -1173,8 +1336,9 @@ nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
   return rows;
 }
 
-nlohmann::json BoxJson(const SynthBox& b) {
-  return {{"T_object_from_box", MatrixJson(b.object_from_box.matrix())},
+// `room`: the box is posed in the room frame of a turntable capture (not the object frame).
+nlohmann::json BoxJson(const SynthBox& b, bool room = false) {
+  return {{room ? "T_room_from_box" : "T_object_from_box", MatrixJson(b.object_from_box.matrix())},
           {"size_m", {b.size_m.x(), b.size_m.y(), b.size_m.z()}}};
 }
 
@@ -1203,8 +1367,10 @@ std::string GroundTruthText(const nlohmann::json& j) {
 
 nlohmann::json SynthRenderer::GroundTruthJson() const {
   nlohmann::json j;
+  const bool moving = moving_object();
   j["kind"] = options_.kind;
   j["seed"] = options_.seed;
+  j["scene"] = moving ? "moving-object" : "static-object";
   nlohmann::json obj = {{"kind", object_.KindName()}};
   if (object_.IsBox()) {
     obj["size_m"] = {object_.size_m.x(), object_.size_m.y(), object_.size_m.z()};
@@ -1218,12 +1384,21 @@ nlohmann::json SynthRenderer::GroundTruthJson() const {
       "T_left_from_object maps point_in_object to the unrectified left camera (x right, y down, z "
       "forward), metres; object origin at the base centre on the floor z=0, z up, x along the "
       "longest side";
+  if (moving) {
+    j["room_convention"] =
+        "turntable: the object turns in the room; T_left_from_room (constant) maps room points to "
+        "the left camera, room origin on the floor at the turntable axis, z up; per frame "
+        "T_left_from_object = T_left_from_room * T_room_from_object, the object's base (origin) "
+        "on the disc's top; distractors and the mover are posed in the room (T_room_from_box)";
+    j["T_left_from_room"] = MatrixJson(left_from_room_.matrix());
+    j["turntable"] = {{"radius_m", kSynthDiscRadiusM}, {"thickness_m", kSynthDiscThicknessM}};
+  }
   OptionRegistry registry;
   SynthOptions copy = options_;
   copy.Register(&registry);
   j["options"] = registry.ToJson()["synth"];
   j["distractors"] = nlohmann::json::array();
-  for (const SynthBox& d : distractors_) j["distractors"].push_back(BoxJson(d));
+  for (const SynthBox& d : distractors_) j["distractors"].push_back(BoxJson(d, moving));
   nlohmann::json frames = nlohmann::json::array();
   for (const SynthFrameTruth& f : frames_) {
     nlohmann::json fj = {{"name", f.name},
@@ -1234,6 +1409,11 @@ nlohmann::json SynthRenderer::GroundTruthJson() const {
                          {"object_pixels", f.object_pixels},
                          {"exposure", f.exposure}};
     if (f.occluded) fj["occluder"] = BoxJson(f.occluder);
+    if (moving) {
+      fj["T_room_from_object"] = MatrixJson(f.room_from_object.matrix());
+      fj["mover_present"] = f.mover_present;
+      if (f.mover_present) fj["mover"] = BoxJson(f.mover, true);
+    }
     frames.push_back(fj);
   }
   j["frames"] = frames;

@@ -14,6 +14,11 @@
 // point_in_left) for the UNRECTIFIED left camera of the calibration, OpenCV camera axes (x right,
 // y down, z forward). The right camera follows from the calibration:
 //   point_in_right = right_from_left_R * point_in_left + right_from_left_t.
+// The room frame holds what stands still (floor, distractors, the mover's path). It is the object
+// frame for every kind except turntable, where the object turns in it: the room's origin is then
+// on the floor at the turntable's axis, z up, the object frame is `room_from_object` of each frame
+// (its origin on the disc's top, kSynthDiscThicknessM above the floor, the object's support plane)
+// and the rig's fixed pose is `left_from_room`.
 //
 // Image formation. Each pixel averages `samples_per_axis`^2 jittered rays (a rotated grid for 2x2)
 // whose directions are the exact inverse of OpenCV's distortion model, so a point projected with
@@ -33,6 +38,19 @@
 //             20-40% of it, about 15% have no object at all (it is removed from the scene).
 //   approach  a smooth descent from 1.0 m to 0.3 m towards the object with a slight lateral sway,
 //             textured floor and distractors: what the drone sees while it approaches.
+//   turntable a FIXED rig (orbit_radius_m from the object's centre, elevation_deg) looks at the
+//             object standing on a textured turntable disc (radius 0.14 m, 15 mm thick) on the
+//             textured floor; disc and object turn together about the vertical axis through the
+//             object's base centre (default 48 frames over orbit_span_deg, clockwise seen from
+//             above, so frame i sees the object from the azimuth of model's frame i). The room
+//             (floor, `distractors` boxes around the disc, each inside the left image and never
+//             between the rig and the object) stands still relative to the rig, so most
+//             features do not move with the object; a textured "hand" box
+//             (kSynthMover) moves on its own along a curve into the view towards the disc and
+//             out again in frames 30-65% of the capture, hiding at most a little of the object.
+//             synth.turntable_room_dominates puts the rig 2.4 x orbit_radius_m away (1.2 m) with
+//             twice the distractors, spread wider: the object is small and the static room fills
+//             almost the whole image (the modeling stage must refuse it).
 //
 // Objects: `box` (0.16 x 0.10 x 0.07 m, a different photograph on each face), `can` (a cylinder of
 // radius 0.033 m and height 0.12 m wrapped in an unwrapped can label), `plainbox` (the box's
@@ -40,7 +58,9 @@
 //
 // Textures are read by file name from `SynthOptions::textures` or, when that is empty, from
 // samples/textures of the source tree (CC0 / public-domain photographs, see SOURCE.md there) and,
-// for the can label only, from ../shared/data/textures.
+// for the can label only, from ../shared/data/textures. Every kind but the can needs only the
+// four photographs of samples/textures (turntable: the disc is the brick photograph, tinted like
+// wood planks, the hand a crop of the grass photograph tinted like skin).
 #pragma once
 
 #include <memory>
@@ -62,9 +82,9 @@ class Progress;
 struct SynthOptions {
   // What to render. These five are set by `aerograsp synth`'s own flags (--kind, --object,
   // --frames, --size, --seed) and are not part of the option registry.
-  std::string kind = "model";  // model | random | approach
+  std::string kind = "model";  // model | random | approach | turntable
   std::string object = "box";  // box | can | plainbox
-  int frames = 0;              // Number of stereo frames; 0 = the kind's default (48/40/30).
+  int frames = 0;              // Number of stereo frames; 0 = the kind's default (48/40/30/48).
   int width = 1280;            // Image size of both cameras, px.
   int height = 720;
   int seed = 1;  // Seeds the scene, the poses, the exposure and the noise.
@@ -75,14 +95,16 @@ struct SynthOptions {
   double rig_rotation_deg = 0.4;  // Rotation between the two cameras, deg.
   double distortion_k1 = -0.17;  // Radial distortion k1 of the left camera (right: slightly other).
   // Views.
-  double orbit_radius_m = 0.5;  // model: distance of the left camera from the object centre, m.
-  double elevation_deg = 35;    // model: elevation of the orbit above the floor, deg.
-  double orbit_span_deg = 360;  // model: azimuth covered by the orbit, deg.
+  double orbit_radius_m = 0.5;  // model/turntable: left camera distance to the object centre, m.
+  double elevation_deg = 35;    // model/turntable: elevation of the camera above the floor, deg.
+  double orbit_span_deg = 360;  // model: azimuth of the orbit; turntable: angle it turns, deg.
   double min_distance_m = 0.3;  // random/approach: nearest camera distance to the object, m.
   double max_distance_m = 1.0;  // random/approach: farthest camera distance to the object, m.
   double occluded_ratio = 0.2;  // random: fraction of frames with an occluder in front.
   double absent_ratio = 0.15;   // random: fraction of frames without the object.
-  int distractors = 4;          // random/approach: number of distractor boxes on the floor.
+  int distractors = 4;          // random/approach/turntable: distractor boxes on the floor.
+  // turntable: the rig 2.4x farther away, twice the distractors: the static room fills the image.
+  bool turntable_room_dominates = false;
   // Image formation.
   int samples_per_axis = 2;         // Anti-aliasing: rays per pixel = samples_per_axis^2.
   double noise_sigma = 2.0;         // Gaussian sensor noise, grey levels (0-255).
@@ -130,9 +152,16 @@ double DistanceToObjectSurface(const SynthObject& object, const Eigen::Vector3d&
 // (-x, -y)). Can: 8 points on the bottom rim then 8 on the top rim, every 45 deg from +x.
 std::vector<Eigen::Vector3d> ObjectCorners(const SynthObject& object);
 
-// An oriented textured box of the scene other than the object (a distractor or the occluder).
+// The turntable disc (kind turntable): a cylinder under the object, its top the object's base.
+constexpr double kSynthDiscRadiusM = 0.14;
+constexpr double kSynthDiscThicknessM = 0.015;
+
+// An oriented textured box of the scene other than the object (a distractor, the occluder, the
+// mover).
 struct SynthBox {
-  Eigen::Isometry3d object_from_box = Eigen::Isometry3d::Identity();  // Box frame: at its centre.
+  // Box frame: at its centre. Posed in the ROOM frame (see the top of this file), which is the
+  // object frame for every kind but turntable.
+  Eigen::Isometry3d object_from_box = Eigen::Isometry3d::Identity();
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
   int texture = 0;  // Index into the renderer's texture set.
 };
@@ -150,6 +179,12 @@ struct SynthFrameTruth {
   int object_pixels = 0;  // Left-image pixels whose first ray sees the object.
   SynthBox occluder;      // Valid when `occluded`.
   double exposure = 1;    // Exposure factor of the frame.
+  // Where the object stands in the room (turntable: turned about z and lifted onto the disc; other
+  // kinds: identity, the room is the object frame). left_from_room = left_from_object *
+  // room_from_object^-1 is the same for every turntable frame.
+  Eigen::Isometry3d room_from_object = Eigen::Isometry3d::Identity();
+  bool mover_present = false;  // turntable: the independently moving "hand" box is in the scene.
+  SynthBox mover;              // Valid when `mover_present`, posed in the room frame.
 };
 
 // Per-pixel label of what a pixel shows (majority of its rays).
@@ -159,6 +194,8 @@ enum SynthLabel : uint8_t {
   kSynthObject = 2,
   kSynthDistractor = 3,
   kSynthOccluder = 4,
+  kSynthSupport = 5,  // The turntable disc (turns with the object).
+  kSynthMover = 6,    // The turntable kind's independently moving "hand".
 };
 
 struct SynthStereoImages {
@@ -180,7 +217,11 @@ class SynthRenderer {
   const SynthOptions& options() const { return options_; }
   const StereoCalibration& calibration() const { return calibration_; }
   const SynthObject& object() const { return object_; }
-  const std::vector<SynthBox>& distractors() const { return distractors_; }
+  const std::vector<SynthBox>& distractors() const { return distractors_; }  // Room frame.
+  // turntable: the rig's fixed pose in the room (other kinds: identity, there is no fixed pose).
+  const Eigen::Isometry3d& left_from_room() const { return left_from_room_; }
+  // turntable: the object moves in the room (gt.json "scene": "moving-object").
+  bool moving_object() const { return options_.kind == "turntable"; }
   size_t size() const { return frames_.size(); }
   const SynthFrameTruth& frame(size_t i) const { return frames_.at(i); }
 
@@ -199,6 +240,7 @@ class SynthRenderer {
   StereoCalibration calibration_;
   SynthObject object_;
   std::vector<SynthBox> distractors_;
+  Eigen::Isometry3d left_from_room_ = Eigen::Isometry3d::Identity();
   std::vector<SynthFrameTruth> frames_;
   std::unique_ptr<Impl> impl_;
 };
@@ -221,11 +263,16 @@ struct SynthCaptureSummary {
 //   calibration.yaml          WriteCalibrationYaml (x_right = R * x_left + T, T in metres)
 //   left/000000.png ...       left images (6-digit names; .jpg with format jpg)
 //   right/000000.png ...      right images, same names
-//   gt.json                   {"kind", "seed", "object": {"kind", "size_m" | "radius_m",
-//                              "height_m"}, "image_size", "options", "distractors": [...],
+//   gt.json                   {"kind", "seed", "scene" ("static-object" | "moving-object"),
+//                              "object": {"kind", "size_m" | "radius_m", "height_m"},
+//                              "image_size", "options", "distractors": [...],
 //                              "frames": [{"name", "T_left_from_object" (4x4 row-major, m),
 //                              "object_present", "occluded", "occluded_fraction",
 //                              "object_pixels", "exposure", "occluder"?}]}
+//                             turntable adds "T_left_from_room" (constant), "room_convention",
+//                             "turntable": {"radius_m", "thickness_m"}, distractors as
+//                             {"T_room_from_box", "size_m"}, and per frame "T_room_from_object",
+//                             "mover_present", "mover"? ({"T_room_from_box", "size_m"}).
 // The capture is rendered into a sibling temporary folder and renamed to `out_dir` at the end, so
 // an interrupted run leaves nothing half-written. A non-empty existing `out_dir` is refused unless
 // `overwrite`. Reports progress per frame and honours cancellation (throws CancelledError).

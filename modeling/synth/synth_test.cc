@@ -564,6 +564,255 @@ TEST(SynthTest, CanSilhouetteMatchesProjection) {
   EXPECT_LE(worst_edge, 0.75);
 }
 
+// Turntable: the rig stands still in the room, the object (and its disc) turns about the vertical
+// axis through its base centre by orbit_span_deg / frames per frame.
+TEST(SynthTest, TurntableTurnsTheObjectAboutItsBaseAxisUnderAFixedRig) {
+  SynthRenderer renderer(Small("turntable", 8, 320, 180));
+  ASSERT_TRUE(renderer.moving_object());
+  ASSERT_EQ(renderer.size(), 8u);
+  const Eigen::Isometry3d room_from_left = renderer.left_from_room().inverse();
+  const Eigen::Vector3d axis_low = renderer.frame(0).left_from_object * Eigen::Vector3d(0, 0, 0);
+  const Eigen::Vector3d axis_high = renderer.frame(0).left_from_object * Eigen::Vector3d(0, 0, 0.1);
+  double worst_axis_m = 0, worst_tilt = 0, worst_step_deg = 0, worst_lift_m = 0;
+  double previous_yaw = 0, previous_azimuth = 0;
+  for (size_t i = 0; i < renderer.size(); ++i) {
+    const SynthFrameTruth& f = renderer.frame(i);
+    // The object's pose in the room, from the constant rig pose and the frame's camera pose.
+    const Eigen::Isometry3d room_from_object = room_from_left * f.left_from_object;
+    EXPECT_LT((room_from_object.matrix() - f.room_from_object.matrix()).cwiseAbs().maxCoeff(),
+              1e-12);
+    worst_tilt =
+        std::max(worst_tilt, (room_from_object.linear().col(2) - Eigen::Vector3d::UnitZ()).norm());
+    worst_lift_m = std::max(
+        worst_lift_m,
+        (room_from_object.translation() - Eigen::Vector3d(0, 0, kSynthDiscThicknessM)).norm());
+    // The turning axis stays put in the camera.
+    worst_axis_m =
+        std::max({worst_axis_m, (f.left_from_object * Eigen::Vector3d(0, 0, 0) - axis_low).norm(),
+                  (f.left_from_object * Eigen::Vector3d(0, 0, 0.1) - axis_high).norm()});
+    const double yaw = std::atan2(room_from_object.linear()(1, 0), room_from_object.linear()(0, 0));
+    // Seen from the object, the camera goes round at the model kind's radius and elevation.
+    const Eigen::Vector3d camera = f.left_from_object.inverse().translation();
+    const Eigen::Vector3d from_centre = camera - renderer.object().Centre();
+    EXPECT_NEAR(from_centre.norm(), 0.5, 1e-9);
+    EXPECT_NEAR(std::asin(from_centre.z() / from_centre.norm()) * 180 / CV_PI, 35, 1e-9);
+    const double azimuth = std::atan2(camera.y(), camera.x());
+    if (i > 0) {
+      const double step = std::remainder(yaw - previous_yaw, 2 * CV_PI) * 180 / CV_PI;
+      const double seen = std::remainder(azimuth - previous_azimuth, 2 * CV_PI) * 180 / CV_PI;
+      worst_step_deg = std::max({worst_step_deg, std::abs(step + 45), std::abs(seen - 45)});
+    }
+    previous_yaw = yaw;
+    previous_azimuth = azimuth;
+  }
+  std::printf(
+      "turntable: axis moves %.2g m in the camera, tilt %.2g, lift error %.2g m, worst turn "
+      "step error %.2g deg (expected -45 deg per frame)\n",
+      worst_axis_m, worst_tilt, worst_lift_m, worst_step_deg);
+  EXPECT_LT(worst_axis_m, 1e-12);
+  EXPECT_LT(worst_tilt, 1e-12);
+  EXPECT_LT(worst_lift_m, 1e-12);
+  EXPECT_LT(worst_step_deg, 1e-9);
+  // gt.json: the constant room pose, each frame's object pose in the room, the scene key.
+  const nlohmann::json gt = renderer.GroundTruthJson();
+  EXPECT_EQ(gt["scene"], "moving-object");
+  ASSERT_TRUE(gt.contains("T_left_from_room"));
+  Eigen::Matrix4d left_from_room;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) left_from_room(r, c) = gt["T_left_from_room"][r][c];
+  }
+  EXPECT_LT((left_from_room - renderer.left_from_room().matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  for (const auto& fj : gt["frames"]) {
+    Eigen::Matrix4d left_from_object, room_from_object;
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        left_from_object(r, c) = fj["T_left_from_object"][r][c];
+        room_from_object(r, c) = fj["T_room_from_object"][r][c];
+      }
+    }
+    EXPECT_LT((left_from_room * room_from_object - left_from_object).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  EXPECT_EQ(gt["distractors"].size(), 4u);
+  EXPECT_TRUE(gt["distractors"][0].contains("T_room_from_box"));
+  const nlohmann::json model = SynthRenderer(Small("model", 2, 160, 96)).GroundTruthJson();
+  EXPECT_EQ(model["scene"], "static-object");
+  EXPECT_FALSE(model.contains("T_left_from_room"));
+  EXPECT_FALSE(model["frames"][0].contains("T_room_from_object"));
+}
+
+// Points just inside the box's corners project (cv::projectPoints, calibration, left_from_object)
+// onto pixels labelled object, and points on the disc's front rim onto the disc, while it turns.
+TEST(SynthTest, TurntableObjectProjectsOntoItsPixels) {
+  SynthRenderer renderer(Small("turntable", 8, 480, 270));
+  const StereoCalibration& calib = renderer.calibration();
+  const SynthObject& box = renderer.object();
+  int object_hits = 0, object_points = 0, disc_hits = 0, disc_points = 0;
+  for (size_t i = 0; i < renderer.size(); i += 2) {
+    const SynthFrameTruth& f = renderer.frame(i);
+    const SynthStereoImages images = renderer.RenderFrame(i);
+    for (int cam = 0; cam < 2; ++cam) {
+      const Eigen::Isometry3d cam_from_object =
+          cam == 0 ? f.left_from_object : RightFromObject(calib, f.left_from_object);
+      const cv::Mat& labels = cam == 0 ? images.left_labels : images.right_labels;
+      std::vector<Eigen::Vector3d> inside;
+      for (const auto& c : ObjectCorners(box))
+        inside.push_back(box.Centre() + 0.9 * (c - box.Centre()));
+      for (const cv::Point2d& p :
+           Project(cam == 0 ? calib.left : calib.right, cam_from_object, inside)) {
+        ++object_points;
+        object_hits += labels.at<uint8_t>(cv::Point(cvRound(p.x), cvRound(p.y))) == kSynthObject;
+      }
+      // The disc's rim nearest to the rig and to either side, in the room (it turns with the
+      // object, so in the object frame these points go round).
+      std::vector<Eigen::Vector3d> rim;
+      for (double deg : {-90.0, -45.0, -135.0, 0.0, 180.0}) {
+        const Eigen::Vector3d in_room(0.9 * kSynthDiscRadiusM * std::cos(deg * CV_PI / 180),
+                                      0.9 * kSynthDiscRadiusM * std::sin(deg * CV_PI / 180),
+                                      kSynthDiscThicknessM);
+        rim.push_back(f.room_from_object.inverse() * in_room);
+      }
+      for (const cv::Point2d& p :
+           Project(cam == 0 ? calib.left : calib.right, cam_from_object, rim)) {
+        ++disc_points;
+        disc_hits += labels.at<uint8_t>(cv::Point(cvRound(p.x), cvRound(p.y))) == kSynthSupport;
+      }
+    }
+    // The label image agrees with the frame's measured object pixels (majority of 4 rays vs the
+    // first ray of each pixel).
+    const int labelled = cv::countNonZero(images.left_labels == kSynthObject);
+    EXPECT_NEAR(labelled, f.object_pixels, 0.03 * f.object_pixels) << "frame " << i;
+  }
+  std::printf(
+      "turntable: %d/%d inner corner points on object pixels, %d/%d rim points on disc pixels\n",
+      object_hits, object_points, disc_hits, disc_points);
+  EXPECT_EQ(object_hits, object_points);
+  EXPECT_EQ(disc_hits, disc_points);
+}
+
+// Most of the image is room that does not change at all between two frames (no noise, no
+// exposure change), while the object's pixels do.
+TEST(SynthTest, TurntableRoomStandsStillWhileTheObjectTurns) {
+  SynthOptions o = Small("turntable", 8, 320, 180);
+  o.noise_sigma = 0;
+  o.exposure_jitter = 0;
+  SynthRenderer renderer(o);
+  ASSERT_FALSE(renderer.frame(0).mover_present);
+  ASSERT_FALSE(renderer.frame(1).mover_present);
+  const SynthStereoImages a = renderer.RenderFrame(0), b = renderer.RenderFrame(1);
+  auto room = [](const cv::Mat& labels) {
+    return (labels == kSynthFloor) | (labels == kSynthDistractor);
+  };
+  cv::Mat diff;
+  cv::absdiff(a.left, b.left, diff);
+  cv::cvtColor(diff, diff, cv::COLOR_BGR2GRAY);
+  const cv::Mat room_both = room(a.left_labels) & room(b.left_labels);
+  const cv::Mat still = room_both & (diff == 0);
+  const double total = a.left.rows * a.left.cols;
+  const double still_fraction = cv::countNonZero(still) / total;
+  const double room_unchanged =
+      static_cast<double>(cv::countNonZero(still)) / std::max(1, cv::countNonZero(room_both));
+  const cv::Mat object = a.left_labels == kSynthObject;
+  const double object_changed = static_cast<double>(cv::countNonZero(object & (diff > 10))) /
+                                std::max(1, cv::countNonZero(object));
+  const cv::Mat disc = (a.left_labels == kSynthSupport) & (b.left_labels == kSynthSupport);
+  const double disc_changed = static_cast<double>(cv::countNonZero(disc & (diff > 10))) /
+                              std::max(1, cv::countNonZero(disc));
+  const double object_overlap =
+      static_cast<double>(cv::countNonZero(object & (b.left_labels == kSynthObject))) /
+      cv::countNonZero(object | (b.left_labels == kSynthObject));
+  std::printf(
+      "turntable frames 0 and 1: %.1f%% of the image is unchanged room (%.2f%% of the room pixels "
+      "unchanged); object %.1f%% of the image, %.1f%% of its pixels changed, silhouette IoU "
+      "%.2f; disc %.1f%% changed\n",
+      100 * still_fraction, 100 * room_unchanged, 100 * cv::countNonZero(object) / total,
+      100 * object_changed, object_overlap, 100 * disc_changed);
+  EXPECT_GT(still_fraction, 0.3);
+  EXPECT_GT(room_unchanged, 0.98);
+  EXPECT_GT(object_changed, 0.5);
+  EXPECT_LT(object_overlap, 0.9);
+  EXPECT_GT(disc_changed, 0.3);
+  EXPECT_GT(cv::countNonZero(a.left_labels == kSynthDistractor), 0.02 * total);
+}
+
+// The "hand" is in the scene in part of the frames only, moves through the view (neither with
+// the room nor with the object) and hides little of the object.
+TEST(SynthTest, TurntableMoverPassesThroughSomeFrames) {
+  SynthRenderer renderer(Small("turntable", 12, 320, 180));
+  std::vector<cv::Point2d> centroids;
+  std::vector<Eigen::Vector3d> in_room, in_object;
+  int with_mover = 0;
+  double worst_occlusion = 0;
+  for (size_t i = 0; i < renderer.size(); ++i) {
+    const SynthFrameTruth& f = renderer.frame(i);
+    worst_occlusion = std::max(worst_occlusion, f.occluded_fraction);
+    const cv::Mat labels = renderer.RenderFrame(i).left_labels;
+    const cv::Mat mover = labels == kSynthMover;
+    const int pixels = cv::countNonZero(mover);
+    if (!f.mover_present) {
+      EXPECT_EQ(pixels, 0) << "frame " << i;
+      continue;
+    }
+    ++with_mover;
+    in_room.push_back(f.mover.object_from_box.translation());
+    in_object.push_back(f.room_from_object.inverse() * f.mover.object_from_box.translation());
+    if (pixels < 50) continue;
+    const cv::Moments m = cv::moments(mover, true);
+    centroids.emplace_back(m.m10 / m.m00, m.m01 / m.m00);
+  }
+  ASSERT_GE(centroids.size(), 2u);
+  double longest_px = 0;
+  for (size_t k = 1; k < centroids.size(); ++k) {
+    longest_px = std::max(longest_px, cv::norm(centroids[k] - centroids[0]));
+  }
+  const double room_m = (in_room.back() - in_room.front()).norm();
+  const double object_m = (in_object.back() - in_object.front()).norm();
+  std::printf(
+      "turntable mover: in %d of %zu frames, visible in %zu, its image centroid moves up to %.0f "
+      "px, %.2f m in the room, %.2f m in the object frame; worst occluded fraction %.3f\n",
+      with_mover, renderer.size(), centroids.size(), longest_px, room_m, object_m, worst_occlusion);
+  EXPECT_GE(with_mover, 3);
+  EXPECT_LE(with_mover, 6);
+  EXPECT_GT(longest_px, 30);
+  EXPECT_GT(room_m, 0.2);
+  EXPECT_GT(object_m, 0.2);
+  EXPECT_LT(worst_occlusion, 0.1);
+}
+
+// synth.turntable_room_dominates: the object is small, the static room fills the image.
+TEST(SynthTest, TurntableRoomDominatesMakesTheObjectSmall) {
+  SynthOptions o = Small("turntable", 4, 320, 180);
+  const SynthRenderer near(o);
+  o.turntable_room_dominates = true;
+  const SynthRenderer far(o);
+  const cv::Mat labels = far.RenderFrame(0).left_labels;
+  const double total = labels.rows * labels.cols;
+  const double room =
+      cv::countNonZero((labels == kSynthFloor) | (labels == kSynthDistractor)) / total;
+  std::printf(
+      "room dominates: object %d px (default %d px), room %.1f%% of the image, %zu distractors\n",
+      far.frame(0).object_pixels, near.frame(0).object_pixels, 100 * room,
+      far.distractors().size());
+  EXPECT_LT(far.frame(0).object_pixels, 0.25 * near.frame(0).object_pixels);
+  EXPECT_GT(room, 0.9);
+  EXPECT_EQ(far.distractors().size(), 8u);
+  EXPECT_NEAR((far.frame(0).left_from_object * far.object().Centre()).norm(), 1.2, 1e-9);
+  std::string error;
+  o.kind = "model";
+  EXPECT_FALSE(o.Check(&error));
+  EXPECT_NE(error.find("turntable_room_dominates"), std::string::npos);
+}
+
+TEST(SynthTest, TurntableSameSeedSameBytes) {
+  const SynthOptions o = Small("turntable", 8, 160, 96);
+  SynthRenderer a(o), b(o);
+  EXPECT_EQ(a.GroundTruthJson().dump(), b.GroundTruthJson().dump());
+  for (size_t i : {0u, 3u}) {
+    const SynthStereoImages x = a.RenderFrame(i), y = b.RenderFrame(i);
+    EXPECT_EQ(cv::norm(x.left, y.left, cv::NORM_INF), 0) << "frame " << i;
+    EXPECT_EQ(cv::norm(x.right_labels, y.right_labels, cv::NORM_INF), 0) << "frame " << i;
+  }
+}
+
 std::string ReadBytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -627,7 +876,7 @@ TEST(SynthTest, WritesTheCaptureLayoutAtomically) {
 }
 
 TEST(SynthTest, RenderTimeAt1280x720) {
-  for (const char* kind : {"model", "random"}) {
+  for (const char* kind : {"model", "random", "turntable"}) {
     SynthOptions o;
     o.kind = kind;
     o.frames = 3;

@@ -1,0 +1,187 @@
+#include "modeling/scene_motion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "io/error.h"
+#include "io/options.h"
+#include "io/progress.h"
+#include "modeling/parallel.h"
+
+namespace aerograsp {
+namespace {
+
+// Stable features of one frame bucketed by left pixel, for radius look-ups.
+class PixelGrid {
+ public:
+  PixelGrid(const StereoFeatures& s, double cell) : s_(s), cell_(cell) {
+    for (size_t k = 0; k < s.size_pairs(); ++k) cells_[Key(s.left_px[k].x, s.left_px[k].y)].push_back(static_cast<int>(k));
+  }
+
+  // Index of the feature nearest to (x, y) within `radius` whose disparity is within
+  // `disparity_tol` of `disparity` and whose descriptor distance to `desc` is below
+  // `max_distance`; -1 when none.
+  int FindStatic(float x, float y, float disparity, const cv::Mat& desc, double radius,
+                 double disparity_tol, double max_distance, int norm_type) const {
+    int best = -1;
+    double best_d = radius;
+    const int cx = Cell(x), cy = Cell(y);
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const auto it = cells_.find(Pack(cx + dx, cy + dy));
+        if (it == cells_.end()) continue;
+        for (int k : it->second) {
+          const cv::Point2f& p = s_.left_px[static_cast<size_t>(k)];
+          const double d = std::hypot(p.x - x, p.y - y);
+          if (d > best_d) continue;
+          const float disp = p.x - s_.right_px[static_cast<size_t>(k)].x;
+          if (std::abs(disp - disparity) > disparity_tol) continue;
+          if (DescriptorDistance(desc, s_.descriptors.row(k), norm_type) > max_distance) continue;
+          best_d = d;
+          best = k;
+        }
+      }
+    }
+    return best;
+  }
+
+ private:
+  int Cell(float v) const { return static_cast<int>(std::floor(v / cell_)); }
+  static int64_t Pack(int x, int y) { return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y); }
+  int64_t Key(float x, float y) const { return Pack(Cell(x), Cell(y)); }
+
+  const StereoFeatures& s_;
+  double cell_;
+  std::unordered_map<int64_t, std::vector<int>> cells_;
+};
+
+}  // namespace
+
+bool SceneOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (mode != "auto" && mode != "static-object" && mode != "moving-object")
+    return fail("scene.mode must be auto, static-object or moving-object");
+  if (min_static_probes > probes)
+    return fail("scene.min_static_probes must not exceed scene.probes");
+  return true;
+}
+
+void SceneOptions::Register(OptionRegistry* r) {
+  r->AddChoice("scene.mode", &mode, {"auto", "static-object", "moving-object"},
+               "Kind of capture: the rig moves around a still object, or the object moves before "
+               "a still rig (turntable, by hand); auto decides from the static features");
+  r->Add("scene.probes", &probes, "Probe frames spread over the capture for the static test")
+      .Range(2, 100);
+  r->Add("scene.probe_gap", &probe_gap, "Probe frames this close to the tested frame are not used")
+      .Range(0, 1000);
+  r->Add("scene.static_px", &static_px, "Largest pixel change of a static feature, px")
+      .Range(0.1, 20);
+  r->Add("scene.static_disparity_px", &static_disparity_px,
+         "Largest disparity change of a static feature, px")
+      .Range(0.1, 20);
+  r->Add("scene.min_static_probes", &min_static_probes,
+         "A static feature recurs in at least this many probe frames")
+      .Range(1, 100);
+  r->Add("scene.min_static_fraction", &min_static_fraction,
+         "... and in at least this fraction of them")
+      .Range(0, 1);
+  r->Add("scene.moving_fraction", &moving_fraction,
+         "auto: the object moves when at least this fraction of the features is static")
+      .Range(0, 1);
+}
+
+SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type,
+                         const SceneOptions& options, int threads, Progress* progress) {
+  SceneReport report;
+  const int n = static_cast<int>(frames.size());
+  report.is_static.resize(frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    report.is_static[f].assign(frames[f].stereo.size_pairs(), 0);
+    report.features_total += static_cast<int>(frames[f].stereo.size_pairs());
+  }
+  if (options.mode == "static-object" || n < 3) {
+    report.scene = options.mode == "moving-object" ? "moving-object" : "static-object";
+    report.decided_automatically = options.mode == "auto";
+    return report;
+  }
+  std::vector<int> probes;
+  const int count = std::min(options.probes, n);
+  for (int p = 0; p < count; ++p) {
+    const int f = static_cast<int>(std::lround((n - 1) * (count > 1 ? double(p) / (count - 1) : 0.0)));
+    if (probes.empty() || probes.back() != f) probes.push_back(f);
+  }
+  std::vector<std::unique_ptr<PixelGrid>> grids(frames.size());
+  for (int f : probes) grids[static_cast<size_t>(f)] = std::make_unique<PixelGrid>(frames[static_cast<size_t>(f)].stereo, 4.0);
+  const double max_distance = norm_type == cv::NORM_HAMMING ? 64.0 : 0.5;
+  BeginStage(progress, "scene", frames.size());
+  ParallelFor(frames.size(), threads, progress, [&](size_t f, int) {
+    const StereoFeatures& s = frames[f].stereo;
+    std::vector<int> eligible;
+    for (int p : probes) {
+      if (std::abs(p - static_cast<int>(f)) > options.probe_gap) eligible.push_back(p);
+    }
+    const int need = std::max(options.min_static_probes,
+                              static_cast<int>(std::ceil(options.min_static_fraction * eligible.size())));
+    if (static_cast<int>(eligible.size()) < need) return;
+    for (size_t k = 0; k < s.size_pairs(); ++k) {
+      const float disparity = s.left_px[k].x - s.right_px[k].x;
+      int hits = 0;
+      for (size_t q = 0; q < eligible.size() && hits < need; ++q) {
+        // Stop early once the remaining probes cannot reach `need`.
+        if (hits + static_cast<int>(eligible.size() - q) < need) break;
+        hits += grids[static_cast<size_t>(eligible[q])]->FindStatic(
+                    s.left_px[k].x, s.left_px[k].y, disparity, s.descriptors.row(static_cast<int>(k)),
+                    options.static_px, options.static_disparity_px, max_distance, norm_type) >= 0;
+      }
+      report.is_static[f][k] = hits >= need;
+    }
+  });
+  for (const auto& v : report.is_static) report.features_static += static_cast<int>(std::count(v.begin(), v.end(), 1));
+  report.static_fraction =
+      report.features_total ? double(report.features_static) / report.features_total : 0.0;
+  if (options.mode == "auto") {
+    report.scene = report.static_fraction >= options.moving_fraction ? "moving-object" : "static-object";
+  } else {
+    report.scene = options.mode;
+    report.decided_automatically = false;
+  }
+  return report;
+}
+
+void KeepFeatures(FrameFeatures* frame, const std::vector<char>& keep) {
+  StereoFeatures& s = frame->stereo;
+  if (keep.size() != s.size_pairs()) throw Error("KeepFeatures: mask size does not match the features");
+  auto filter = [&](auto& v) {
+    if (v.size() != keep.size()) return;
+    size_t out = 0;
+    for (size_t k = 0; k < keep.size(); ++k) {
+      if (keep[k]) v[out++] = v[k];
+    }
+    v.resize(out);
+  };
+  auto filter_rows = [&](cv::Mat& m) {
+    if (m.rows != static_cast<int>(keep.size())) return;
+    cv::Mat kept;
+    for (size_t k = 0; k < keep.size(); ++k) {
+      if (keep[k]) kept.push_back(m.row(static_cast<int>(k)));
+    }
+    if (kept.empty()) kept = cv::Mat(0, m.cols, m.type());
+    m = kept;
+  };
+  filter(s.left_px);
+  filter(s.right_px);
+  filter(s.size);
+  filter(s.point_in_cam);
+  filter(s.left_index);
+  filter(s.right_index);
+  filter(s.refined);
+  filter(frame->colors);
+  filter_rows(s.descriptors);
+  filter_rows(s.right_descriptors);
+}
+
+}  // namespace aerograsp

@@ -1,0 +1,68 @@
+// Which kind of capture a build has, and what in it is static relative to the rig.
+//
+// Two kinds of capture give an object model:
+//   static-object  the rig moves around a still object (an orbit by hand or by drone): hardly any
+//                  feature stays at one pixel over the capture.
+//   moving-object  the rig and the room stay still while the object moves (a turntable, turned by
+//                  hand): the room's features stay at the same pixel with the same disparity in
+//                  frames far apart in time, the object's do not.
+//
+// A stable stereo feature of frame i is *static* when a feature with a matching descriptor lies
+// within `static_px` of its left pixel and `static_disparity_px` of its disparity in at least
+// `min_static_probes` (and at least `min_static_fraction` of) the probe frames: `probes` frames
+// spread evenly over the capture, leaving out those within `probe_gap` frames of i (the object
+// may pause for a moment; it does not pause in the far frames too). In "auto" mode the capture is
+// moving-object when at least `moving_fraction` of the features are static. In a moving-object
+// capture the static features are removed before matching; what then moves independently of the
+// object (hands) is left to the frame-pair verification and the adjustment's outlier removal,
+// and what no automation can decide to per-frame masks (build.h).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "modeling/tracks.h"
+
+namespace aerograsp {
+
+class OptionRegistry;
+class Progress;
+
+struct SceneOptions {
+  // "auto", "static-object" (the rig moves) or "moving-object" (the object moves).
+  std::string mode = "auto";
+  // Probe frames spread over the capture for the static test.
+  int probes = 10;
+  // Probe frames closer than this to the tested frame are not used.
+  int probe_gap = 4;
+  // Largest left-pixel and disparity change of a static feature between frames, px.
+  double static_px = 1.5;
+  double static_disparity_px = 1.0;
+  // A feature is static when it recurs in this many probe frames and this fraction of them.
+  int min_static_probes = 2;
+  double min_static_fraction = 0.3;
+  // auto: moving-object when at least this fraction of all features is static.
+  double moving_fraction = 0.15;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
+struct SceneReport {
+  std::string scene;  // "static-object" or "moving-object" (as decided or as set).
+  bool decided_automatically = true;
+  int features_total = 0;
+  int features_static = 0;
+  double static_fraction = 0;
+  // Per frame, per stable feature: 1 when static.
+  std::vector<std::vector<char>> is_static;
+};
+
+// Finds the static features of `frames` and decides the kind of capture. Parallel over frames.
+SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type,
+                         const SceneOptions& options, int threads, Progress* progress);
+
+// Keeps the stable features of `frame` whose `keep` entry is non-zero (all per-pair arrays).
+void KeepFeatures(FrameFeatures* frame, const std::vector<char>& keep);
+
+}  // namespace aerograsp
