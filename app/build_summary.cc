@@ -1,5 +1,7 @@
 #include "app/build_summary.h"
 
+#include "modeling/quality.h"
+
 #include <cstdio>
 
 namespace aerograsp {
@@ -12,6 +14,23 @@ double Num(const nlohmann::json& j, const char* a, const char* b = nullptr) {
 }
 
 }  // namespace
+
+std::string QualityText(const nlohmann::json& quality) {
+  std::string text = BuildQuality::FromJson(quality).Summary();
+  // "coverage     ..." -> "quality: coverage ..." aligned with the other lines.
+  std::string out;
+  size_t start = 0;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(start, end - start);
+    const size_t gap = line.find("  ");
+    out += (out.empty() ? "" : "\n") + std::string("quality ") + line.substr(0, gap) +
+           std::string(gap < 8 ? 8 - gap : 1, ' ') + line.substr(line.find_first_not_of(' ', gap));
+    start = end + 1;
+  }
+  return out;
+}
 
 std::string FormatBuildSummary(const nlohmann::json& s) {
   char buf[4096];
@@ -51,6 +70,13 @@ std::string FormatBuildSummary(const nlohmann::json& s) {
                 s.contains("bbox_mm") ? s["bbox_mm"][1].get<double>() : 0.0,
                 s.contains("bbox_mm") ? s["bbox_mm"][2].get<double>() : 0.0);
   out += buf;
+  if (s.contains("scene") && s["scene"].is_object()) {
+    std::snprintf(buf, sizeof(buf), "scene           %s (%s; %.0f %% of the features static)\n",
+                  s["scene"].value("kind", "").c_str(), s["scene"].value("decided", "").c_str(),
+                  100 * Num(s, "scene", "static_fraction"));
+    out += buf;
+  }
+  if (s.contains("quality")) out += QualityText(s["quality"]) + "\n";
   out += "time            ";
   if (s.contains("time_s")) {
     for (auto it = s["time_s"].begin(); it != s["time_s"].end(); ++it) {

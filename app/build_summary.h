@@ -8,5 +8,7 @@
 namespace aerograsp {
 
 std::string FormatBuildSummary(const nlohmann::json& summary);
+// The quality report (modeling/quality.h) as three "quality ..." lines.
+std::string QualityText(const nlohmann::json& quality);
 
 }  // namespace aerograsp

@@ -5,6 +5,7 @@
 #include <memory>
 #include <sstream>
 
+#include "app/build_summary.h"
 #include "app/command.h"
 #include "io/error.h"
 #include "io/model_io.h"
@@ -80,6 +81,11 @@ int RunInfo(const std::string& path, CommandContext& context) {
     } else {
       s << std::setprecision(2) << g.quality << std::setprecision(1) << "\n";
     }
+  }
+  if (model.statistics.contains("quality")) {
+    s << QualityText(model.statistics["quality"]) << "\n";
+  } else {
+    s << "quality      not assessed (built before the quality report)\n";
   }
   s << "statistics   " << (model.statistics.empty() ? "none" : model.statistics.dump()) << "\n";
   s << "provenance   aerograsp " << (model.tool_version.empty() ? "?" : model.tool_version)

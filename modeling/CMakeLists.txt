@@ -19,6 +19,7 @@ aerograsp_add_library(NAME aerograsp_modeling
     colmap_database.cc
     colmap_io.cc
     geometry.cc
+    quality.cc
     scene_motion.cc
     segmentation.cc
     tracks.cc
@@ -33,6 +34,7 @@ if(AEROGRASP_BUILD_TESTS)
 endif()
 
 aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc LINK aerograsp_test_support)
+aerograsp_add_test(NAME modeling_quality_test SRCS quality_test.cc LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_io_test SRCS colmap_io_test.cc
   LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_backend_test SRCS colmap_backend_test.cc

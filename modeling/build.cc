@@ -83,7 +83,7 @@ bool BuildOptions::Check(std::string* error) const {
   if (max_descriptors_per_point < 1) return fail("build.max_descriptors_per_point must be >= 1");
   if (backend != "ceres" && backend != "colmap") return fail("build.backend must be ceres or colmap");
   return features.Check(error) && stereo.Check(error) && scene.Check(error) && tracks.Check(error) && ba.Check(error) &&
-         segment.Check(error) && colmap.Check(error);
+         segment.Check(error) && colmap.Check(error) && quality.Check(error);
 }
 
 void BuildOptions::Register(OptionRegistry* r) {
@@ -109,6 +109,7 @@ void BuildOptions::Register(OptionRegistry* r) {
   ba.Register(r);
   segment.Register(r);
   colmap.Register(r);
+  quality.Register(r);
 }
 
 BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Progress* progress) {
@@ -161,6 +162,8 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
       f.stereo = ComputeStereoFeatures(left_gray, right_gray, rect, *local, options.stereo);
       f.stereo.left_keypoints.clear();
       for (const auto& p : f.stereo.left_px) f.colors.push_back(SampleRgb(left_rect, p));
+      cv::resize(left_gray, f.thumbnail, cv::Size(160, std::max(1, 160 * left_gray.rows / left_gray.cols)), 0, 0,
+                 cv::INTER_AREA);
     });
   }
   timing["features"] = clock.ElapsedSeconds();
@@ -197,11 +200,19 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
                       {"decided", scene.decided_automatically ? "auto" : "set"},
                       {"static_features", scene.features_static},
                       {"static_fraction", scene.static_fraction}};
+  summary["scene"]["static_edge_fraction"] = scene.static_edge_fraction;
   Message(progress, "scene: " + scene.scene + " (" + std::to_string(scene.features_static) + " of " +
-                        std::to_string(scene.features_total) + " features static)");
+                        std::to_string(scene.features_total) + " features static, " +
+                        std::to_string(static_cast<int>(std::lround(100 * scene.static_edge_fraction))) +
+                        " % of the image edges still)");
 
   // Stage 4: verified frame pairs.
   clock.Restart();
+  TrackOptions track_options = options.tracks;
+  if (scene.scene == "moving-object") {
+    track_options.min_motion_px = options.scene.static_px;
+    track_options.min_motion_disparity_px = options.scene.static_disparity_px;
+  }
   const int n = static_cast<int>(frames.size());
   std::vector<std::pair<int, int>> todo;
   for (int i = 0; i + 1 < n; ++i)
@@ -216,7 +227,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   ParallelFor(todo.size(), threads, progress, [&](size_t k, int) {
     const auto [i, j] = todo[k];
     pair_ok[k] = MatchFramePair(frames[static_cast<size_t>(i)], frames[static_cast<size_t>(j)], i, j,
-                                rect, norm_type, options.tracks, &pair_results[k]);
+                                rect, norm_type, track_options, &pair_results[k]);
     pair_results[k].loop = j - i > options.tracks.window;
   });
   std::vector<PairMatches> pairs;
@@ -399,7 +410,10 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
                              {"points_kept", seg.num_kept}};
   if (seg.num_kept < 30) {
     throw Error(capture.path() + ": only " + std::to_string(seg.num_kept) +
-                " model points remain after segmentation; check the crop box / segment options");
+                " model points remain after segmentation; check the crop box / segment options" +
+                (scene.scene == "static-object"
+                     ? std::string(" (if the object moved before a still rig: --scene.mode moving-object)")
+                     : std::string()));
   }
 
   // Stage 7: the model.
@@ -498,6 +512,21 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   model.capture_path = capture.path();
   model.created_utc = UtcNow();
   timing["model"] = clock.ElapsedSeconds();
+
+  // Quality report: a model that cannot be right is refused with its cause.
+  result.quality =
+      AssessModel(model, ba.rms_after_px, fit.frame_scales, seg.up_source, options.quality);
+  if (!result.quality.problems.empty()) {
+    if (!options.quality.allow_partial) {
+      std::string why;
+      for (const auto& p : result.quality.problems) why += (why.empty() ? "" : "; ") + p;
+      throw Error(capture.path() + ": no model saved: " + why +
+                  " (--quality.allow_partial saves it flagged partial)");
+    }
+    result.quality.partial = true;
+    Message(progress, "warning: partial model: " + result.quality.problems.front());
+  }
+  summary["quality"] = result.quality.ToJson();
   timing["total"] = total_clock.ElapsedSeconds();
   summary["points"] = model.points_in_object.size();
   summary["descriptors"] = model.descriptors.rows;

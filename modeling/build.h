@@ -3,12 +3,16 @@
 // Stages, each timed and reported through Progress (cancellable between units of work):
 //   features   rectify each pair (maps computed once), detect + describe both images, keep the
 //              stereo-consistent pairs (modeling/runtime/stereo_features.h), in parallel
+//   scene      static-object or moving-object capture; the still room removed from the latter
+//              (modeling/scene_motion.h)
 //   matching   verified frame pairs: sequential, a small window, loop closure (modeling/tracks.h)
 //   tracks     Algorithm 1 and the union of matches into tracks; tracks seen < k frames dropped
 //   poses      initial poses chained from the sequential pairs, points from stereo
 //   bundle     Ceres bundle adjustment, stereo rig (metric) or left-only + SVD scale
 //   segment    support plane, central cluster, crop box; the object frame (modeling/segmentation.h)
 //   model      representative descriptors per point, colours, views, observations
+//   quality    coverage of viewing directions, errors, scale agreement, extent; refuses a model
+//              that cannot be right (modeling/quality.h)
 #pragma once
 
 #include <string>
@@ -21,6 +25,7 @@
 #include "modeling/colmap_backend.h"
 #include "modeling/features/features.h"
 #include "modeling/runtime/stereo_features.h"
+#include "modeling/quality.h"
 #include "modeling/scene_motion.h"
 #include "modeling/segmentation.h"
 #include "modeling/tracks.h"
@@ -56,6 +61,7 @@ struct BuildOptions {
   BundleOptions ba;
   SegmentOptions segment;
   ColmapOptions colmap;
+  QualityOptions quality;
 
   bool Check(std::string* error) const;
   // Registers this struct's fields and every stage's ("build.", "features.", "stereo.", ...).
@@ -69,10 +75,13 @@ struct BuildResult {
   std::vector<Rigid3> cam_from_world;
   Rigid3 object_from_world = Rigid3::Identity();
   std::vector<int> frame_indices;  // Capture frame index of each model view.
+  BuildQuality quality;            // Also in model.statistics["quality"].
 };
 
 // Runs the whole pipeline. Throws Error with a clear message when the capture cannot give a model
-// (e.g. "too few stable features: 42; the object needs texture"), CancelledError on cancel.
+// (e.g. "too few stable features: 42; the object needs texture", or a failed quality check:
+// "the views barely turn around the object ..."; with quality.allow_partial such a model is
+// returned flagged partial instead), CancelledError on cancel.
 BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Progress* progress);
 
 }  // namespace aerograsp

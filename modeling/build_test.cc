@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/capture.h"
 #include "io/error.h"
 #include "modeling/testing/build_accuracy.h"
 
@@ -44,6 +45,60 @@ TEST(BuildModel, LeftOnlyWithSvdScaleLandsWithinOnePercent) {
   const BuildAccuracy a = MeasureBuild(f, r, "left-only + SVD scale");
   EXPECT_LT(a.scale_error, 0.01);
   EXPECT_LT(a.median_surface_m, 0.002);
+}
+
+// A turntable: the rig and a textured room stand still, the object turns on a disc, a box moves
+// through part of the frames on its own. The build must find it is a moving-object capture, model
+// the object (not the room) and be as metric as an orbit. Two seeds and two image sizes.
+TEST(BuildModel, TurntableCaptureModelsTheObjectNotTheRoom) {
+  struct Case {
+    int seed, width, height;
+  };
+  for (const Case c : {Case{3, 960, 540}, Case{8, 640, 360}}) {
+    SynthOptions o;
+    o.kind = "turntable";
+    o.seed = c.seed;
+    o.width = c.width;
+    o.height = c.height;
+    const auto f = RenderCapture(o, "aerograsp_build_test_turntable");
+    const BuildResult r = BuildModel(*f->capture, BuildOptions(), nullptr);
+    const std::string label = "turntable seed " + std::to_string(c.seed) + " " +
+                              std::to_string(c.width) + "x" + std::to_string(c.height);
+    EXPECT_EQ(r.summary["scene"]["kind"], "moving-object") << label;
+    EXPECT_GT(r.summary["scene"]["static_fraction"].get<double>(), 0.2) << label;
+    EXPECT_EQ(r.cam_from_world.size(), 48u) << label;
+    const BuildAccuracy a = MeasureBuild(*f, r, label);
+    // Measured: 3.3 / 5.6 mm, 0.21 / 0.17 %, median 0.58 / 1.13 mm, 2 / 8 % of the points more
+    // than 3 mm off (room points would lie decimetres off the box's surface).
+    EXPECT_LT(a.trajectory_rms_m, 0.008) << label;
+    EXPECT_LT(a.scale_error, 0.004) << label;
+    EXPECT_LT(a.median_surface_m, 0.0016) << label;
+    EXPECT_LT(a.points_over_3mm, static_cast<int>(0.12 * r.model.num_points())) << label;
+    EXPECT_LT(a.max_surface_m, 0.015) << label;
+    EXPECT_TRUE(r.quality.problems.empty()) << label;
+    EXPECT_GT(r.quality.azimuth_span_deg, 300) << label;
+    EXPECT_GT(r.model.num_points(), 200u) << label;
+  }
+}
+
+// The bundled straight approach cannot give a model: refused with its cause, or saved flagged
+// partial when asked for.
+TEST(BuildModel, StraightApproachIsRefusedWithItsDiagnosis) {
+  const auto capture = Capture::Open("samples/box_approach");
+  try {
+    BuildModel(*capture, BuildOptions(), nullptr);
+    ADD_FAILURE() << "a straight approach gave a model";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("no model saved"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("deg of azimuth around the object"), std::string::npos) << msg;
+  }
+  BuildOptions partial;
+  partial.quality.allow_partial = true;
+  const BuildResult r = BuildModel(*capture, partial, nullptr);
+  EXPECT_TRUE(r.quality.partial);
+  EXPECT_LT(r.quality.azimuth_span_deg, 40);
+  EXPECT_TRUE(r.model.statistics["quality"]["partial"].get<bool>());
 }
 
 TEST(BuildModel, TexturelessObjectIsRefusedClearly) {

@@ -192,6 +192,7 @@ StereoScaleFit FitScaleToStereo(
     Eigen::Vector3d t;
     double s = 1;
     if (!FitSimilarity(model, measured, true, &R, &t, &s)) continue;
+    best.frame_scales.push_back(s);
     double score = 0;
     for (size_t i = 0; i < model.size(); ++i) score += (s * R * model[i] + t - measured[i]).norm();
     score /= static_cast<double>(model.size());

@@ -81,6 +81,9 @@ struct StereoScaleFit {
   double scale = 1.0;
   double score_m = 0;  // Mean distance after the fit, metres.
   int num_points = 0;
+  // Every frame's own fitted scale (frames with fewer than 6 points left out): their spread is
+  // the scale agreement between frames in the quality report.
+  std::vector<double> frame_scales;
 };
 // `stereo_points[k]` are (point index, point_in_cam of frame k from stereo) pairs.
 StereoScaleFit FitScaleToStereo(

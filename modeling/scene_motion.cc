@@ -4,6 +4,8 @@
 #include <cmath>
 #include <unordered_map>
 
+#include <opencv2/imgproc.hpp>
+
 #include "io/error.h"
 #include "io/options.h"
 #include "io/progress.h"
@@ -56,6 +58,31 @@ class PixelGrid {
   std::unordered_map<int64_t, std::vector<int>> cells_;
 };
 
+// Fraction of the strong-gradient pixels of `a` whose normalised grey level `b` keeps.
+double StillEdgeFraction(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || a.size() != b.size()) return 0;
+  cv::Mat fa, fb, gx, gy, mag;
+  a.convertTo(fa, CV_32F);
+  b.convertTo(fb, CV_32F);
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(fa, ma, sa);
+  cv::meanStdDev(fb, mb, sb);
+  fa = (fa - ma[0]) / std::max(1.0, sa[0]);
+  fb = (fb - mb[0]) / std::max(1.0, sb[0]);
+  cv::Sobel(fa, gx, CV_32F, 1, 0);
+  cv::Sobel(fa, gy, CV_32F, 0, 1);
+  cv::magnitude(gx, gy, mag);
+  int strong = 0, still = 0;
+  for (int y = 1; y + 1 < a.rows; ++y) {
+    for (int x = 1; x + 1 < a.cols; ++x) {
+      if (mag.at<float>(y, x) < 1.0f) continue;
+      ++strong;
+      still += std::abs(fa.at<float>(y, x) - fb.at<float>(y, x)) < 0.15f;
+    }
+  }
+  return strong ? double(still) / strong : 0.0;
+}
+
 }  // namespace
 
 bool SceneOptions::Check(std::string* error) const {
@@ -91,6 +118,9 @@ void SceneOptions::Register(OptionRegistry* r) {
       .Range(0, 1);
   r->Add("scene.moving_fraction", &moving_fraction,
          "auto: the object moves when at least this fraction of the features is static")
+      .Range(0, 1);
+  r->Add("scene.moving_edge_fraction", &moving_edge_fraction,
+         "auto: ... or when at least this fraction of the image edges stays still")
       .Range(0, 1);
 }
 
@@ -143,8 +173,21 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
   for (const auto& v : report.is_static) report.features_static += static_cast<int>(std::count(v.begin(), v.end(), 1));
   report.static_fraction =
       report.features_total ? double(report.features_static) / report.features_total : 0.0;
+  // Still edges over pairs of frames far apart (the first half against the second).
+  std::vector<double> still;
+  for (int k = 0; k < n / 2; k += std::max(1, n / 16)) {
+    still.push_back(StillEdgeFraction(frames[static_cast<size_t>(k)].thumbnail,
+                                      frames[static_cast<size_t>(k + n / 2)].thumbnail));
+  }
+  if (!still.empty()) {
+    std::nth_element(still.begin(), still.begin() + still.size() / 2, still.end());
+    report.static_edge_fraction = still[still.size() / 2];
+  }
   if (options.mode == "auto") {
-    report.scene = report.static_fraction >= options.moving_fraction ? "moving-object" : "static-object";
+    report.scene = report.static_fraction >= options.moving_fraction ||
+                           report.static_edge_fraction >= options.moving_edge_fraction
+                       ? "moving-object"
+                       : "static-object";
   } else {
     report.scene = options.mode;
     report.decided_automatically = false;

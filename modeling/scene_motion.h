@@ -12,7 +12,11 @@
 // `min_static_probes` (and at least `min_static_fraction` of) the probe frames: `probes` frames
 // spread evenly over the capture, leaving out those within `probe_gap` frames of i (the object
 // may pause for a moment; it does not pause in the far frames too). In "auto" mode the capture is
-// moving-object when at least `moving_fraction` of the features are static. In a moving-object
+// moving-object when at least `moving_fraction` of the features are static, or when at least
+// `moving_edge_fraction` of the image's edges stay still: the median, over pairs of frames far
+// apart, of the fraction of strong-gradient pixels of one image whose (exposure-normalised)
+// grey level the other keeps (a still room with few stable features, such as a tiled floor, still
+// has still edges; an orbit moves every edge). In a moving-object
 // capture the static features are removed before matching; what then moves independently of the
 // object (hands) is left to the frame-pair verification and the adjustment's outlier removal,
 // and what no automation can decide to per-frame masks (build.h).
@@ -41,8 +45,10 @@ struct SceneOptions {
   // A feature is static when it recurs in this many probe frames and this fraction of them.
   int min_static_probes = 2;
   double min_static_fraction = 0.3;
-  // auto: moving-object when at least this fraction of all features is static.
+  // auto: moving-object when at least this fraction of all features is static...
   double moving_fraction = 0.15;
+  // ... or at least this fraction of the image edges stays still.
+  double moving_edge_fraction = 0.25;
 
   bool Check(std::string* error) const;
   void Register(OptionRegistry* registry);
@@ -54,6 +60,7 @@ struct SceneReport {
   int features_total = 0;
   int features_static = 0;
   double static_fraction = 0;
+  double static_edge_fraction = 0;
   // Per frame, per stable feature: 1 when static.
   std::vector<std::vector<char>> is_static;
 };

@@ -158,15 +158,15 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   if (up.dot(mean_axis) > 0) up = -up;
   out.up_source = "camera orbit";
   // Views that do not orbit (the object turned before a still rig, a short arc): no orbit axis;
-  // the rig is taken to be upright, and the support plane may be tilted up to 60 deg from the
-  // images' mean up direction.
+  // the rig is taken to be upright, and the support plane may be tilted up to 75 deg from the
+  // images' mean up direction, with the cameras above it.
   double max_plane_tilt_deg = 25;
   if (!cameras_orbit) {
     Eigen::Vector3d image_down = Eigen::Vector3d::Zero();
     for (const auto& T : cam_from_world) image_down += T.inverse().linear().col(1);
     up = -image_down.normalized();
     out.up_source = "image up";
-    max_plane_tilt_deg = 60;
+    max_plane_tilt_deg = 75;
   }
   double orbit_radius = 0;
   for (const auto& c : centres) {
@@ -193,6 +193,8 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
       if (nrm.dot(up) < 0) nrm = -nrm;
       if (nrm.dot(up) < std::cos(max_plane_tilt_deg * M_PI / 180.0)) continue;
       const double d = nrm.dot(a);
+      // The cameras look down on a support plane (not at the back of the object's front face).
+      if (!cameras_orbit && nrm.dot(mean_c) - d < 0) continue;
       int count = 0, below = 0;
       for (const auto& p : pts) {
         const double h = nrm.dot(p) - d;

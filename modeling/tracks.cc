@@ -61,6 +61,14 @@ bool MatchFramePair(const FrameFeatures& fi, const FrameFeatures& fj, int i, int
     if (m.size() > 1 && m[0].distance > o.ratio * m[1].distance) continue;
     const int qi = m[0].queryIdx, tj = m[0].trainIdx;
     if (ba[static_cast<size_t>(tj)].empty() || ba[static_cast<size_t>(tj)][0].trainIdx != qi) continue;
+    if (o.min_motion_px > 0) {
+      const cv::Point2f &la = a.left_px[static_cast<size_t>(qi)], &lb = b.left_px[static_cast<size_t>(tj)];
+      const float da = la.x - a.right_px[static_cast<size_t>(qi)].x;
+      const float db = lb.x - b.right_px[static_cast<size_t>(tj)].x;
+      if (std::hypot(la.x - lb.x, la.y - lb.y) < o.min_motion_px &&
+          std::abs(da - db) < o.min_motion_disparity_px)
+        continue;
+    }
     candidates.emplace_back(qi, tj);
   }
   if (static_cast<int>(candidates.size()) < o.min_pair_inliers) return false;

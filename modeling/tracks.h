@@ -42,6 +42,11 @@ struct TrackOptions {
   int min_pair_inliers = 20;
   // Drop tracks seen in fewer frames than this (paper: k = 3).
   int min_track_frames = 3;
+  // Not registered; the build sets them in moving-object captures: candidate matches that moved
+  // less than this in the left image and in disparity are the still room, not the object, px
+  // (0 = keep all).
+  double min_motion_px = 0;
+  double min_motion_disparity_px = 0;
 
   bool Check(std::string* error) const;
   void Register(OptionRegistry* registry);
@@ -52,6 +57,7 @@ struct FrameFeatures {
   std::string name;
   StereoFeatures stereo;
   std::vector<std::array<uint8_t, 3>> colors;  // RGB at each stable feature.
+  cv::Mat thumbnail;  // Rectified left grey image, 160 px wide (the scene analysis' image test).
 };
 
 // Verified matches between two frames: pairs (feature in i, feature in j).
