@@ -195,6 +195,17 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
       KeepFeatures(&frames[f], keep);
     }
   }
+  if (scene.scene == "moving-object") {
+    size_t moving = 0;
+    for (const auto& f : frames) moving += f.stereo.size_pairs();
+    if (static_cast<int>(moving) < options.min_stable_features) {
+      throw Error(capture.path() + ": moving-object capture, but " + std::to_string(scene.features_static) +
+                  " of " + std::to_string(scene.features_total) + " features are static and only " +
+                  std::to_string(moving) + " move (need " + std::to_string(options.min_stable_features) +
+                  "): nothing moves before the still rig; to model a still scene from a still camera "
+                  "set --scene.mode static-object");
+    }
+  }
   timing["scene"] = clock.ElapsedSeconds();
   summary["scene"] = {{"kind", scene.scene},
                       {"decided", scene.decided_automatically ? "auto" : "set"},
@@ -292,7 +303,11 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   if (tracks.size() < 20) {
     throw Error(capture.path() + ": only " + std::to_string(tracks.size()) +
                 " tracks seen in at least " + std::to_string(options.tracks.min_track_frames) +
-                " frames; the frames overlap too little or the object needs more texture");
+                " frames; the frames overlap too little or the object needs more texture" +
+                (scene.scene == "moving-object"
+                     ? std::string(" (moving-object capture: matches that did not move were dropped; "
+                                   "a still camera over a still scene needs --scene.mode static-object)")
+                     : std::string()));
   }
   timing["tracks"] = clock.ElapsedSeconds();
 

@@ -18,6 +18,11 @@ TEST(BuildModelEuroc, ModelIsMetricAndCameraNearlyStatic) {
   BuildOptions options;
   options.frame_step = 3;
   options.segment.mode = "none";  // A room, not an object on a table.
+  // The camera is (nearly) still over a still room: to auto that is a moving-object capture with
+  // nothing moving, and to the quality report views that do not turn around an object. Both are
+  // right; this test wants the room itself.
+  options.scene.mode = "static-object";
+  options.quality.allow_partial = true;
   const BuildResult r = BuildModel(*capture, options, nullptr);
   const Model& m = r.model;
   ASSERT_GT(m.num_points(), 500u);

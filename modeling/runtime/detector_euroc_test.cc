@@ -27,6 +27,11 @@ TEST(DetectorEuroc, PoseIsSteadyOnAStaticScene) {
   BuildOptions build;
   build.frame_step = 3;
   build.segment.mode = "none";  // A room, not an object on a table.
+  // The camera is (nearly) still over a still room: to auto that is a moving-object capture with
+  // nothing moving, and to the quality report views that do not turn around an object. Both are
+  // right; this test wants the room itself.
+  build.scene.mode = "static-object";
+  build.quality.allow_partial = true;
   const Model model = BuildModel(*capture, build, nullptr).model;
   ASSERT_GT(model.num_points(), 500u);
 
