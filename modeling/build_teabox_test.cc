@@ -47,8 +47,10 @@ TEST(BuildTeaBox, ModelFromEverySecondFrameIsFoundInEveryFrameAtItsOwnPoses) {
     if (it == own.end()) continue;
     const Eigen::Matrix4d E = it->second.inverse() * d.detections[0].left_rect_from_object;
     dt_mm.push_back(1000 * (d.detections[0].left_rect_from_object.topRightCorner<3, 1>() -
-                            it->second.topRightCorner<3, 1>()).norm());
-    dr_deg.push_back(Eigen::AngleAxisd(Eigen::Matrix3d(E.topLeftCorner<3, 3>())).angle() * 180 / M_PI);
+                            it->second.topRightCorner<3, 1>())
+                               .norm());
+    dr_deg.push_back(Eigen::AngleAxisd(Eigen::Matrix3d(E.topLeftCorner<3, 3>())).angle() * 180 /
+                     M_PI);
   }
   EXPECT_EQ(found, 121) << "found in every frame";
   ASSERT_EQ(dt_mm.size(), 61u);

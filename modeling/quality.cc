@@ -79,10 +79,12 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
     const double az = std::atan2(d.y(), d.x());
     const double el = std::asin(std::clamp(d.z(), -1.0, 1.0));
     azimuths.push_back(az);
-    const int a = std::clamp(static_cast<int>(std::floor((az + M_PI) / (2 * M_PI) * BuildQuality::kAzimuthBins)), 0,
-                             BuildQuality::kAzimuthBins - 1);
-    const int e = std::clamp(static_cast<int>(std::floor((el + M_PI / 2) / M_PI * BuildQuality::kElevationBins)), 0,
-                             BuildQuality::kElevationBins - 1);
+    const int a = std::clamp(
+        static_cast<int>(std::floor((az + M_PI) / (2 * M_PI) * BuildQuality::kAzimuthBins)), 0,
+        BuildQuality::kAzimuthBins - 1);
+    const int e = std::clamp(
+        static_cast<int>(std::floor((el + M_PI / 2) / M_PI * BuildQuality::kElevationBins)), 0,
+        BuildQuality::kElevationBins - 1);
     cell_of_view.push_back(e * BuildQuality::kAzimuthBins + a);
     ++q.views_per_cell[static_cast<size_t>(cell_of_view.back())];
   }
@@ -92,7 +94,8 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
     mean = mean.norm() > 1e-9 ? Eigen::Vector3d(mean.normalized()) : Eigen::Vector3d(dirs[0]);
     double el_min = 90, el_max = -90;
     for (const auto& d : dirs) {
-      q.view_spread_deg = std::max(q.view_spread_deg, std::acos(std::clamp(d.dot(mean), -1.0, 1.0)) / kDeg);
+      q.view_spread_deg =
+          std::max(q.view_spread_deg, std::acos(std::clamp(d.dot(mean), -1.0, 1.0)) / kDeg);
       const double el = std::asin(std::clamp(d.z(), -1.0, 1.0)) / kDeg;
       el_min = std::min(el_min, el);
       el_max = std::max(el_max, el);
@@ -108,7 +111,8 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
   // Points per cell: distinct points observed from the views of each cell.
   std::vector<std::set<uint32_t>> seen(q.views_per_cell.size());
   for (const Observation& o : model.observations) {
-    if (o.view < cell_of_view.size()) seen[static_cast<size_t>(cell_of_view[o.view])].insert(o.point);
+    if (o.view < cell_of_view.size())
+      seen[static_cast<size_t>(cell_of_view[o.view])].insert(o.point);
   }
   double covered = 0;
   for (int e = 0; e < BuildQuality::kElevationBins; ++e) {
@@ -133,13 +137,13 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
 
   if (q.views >= 2 && q.view_spread_deg < options.min_view_spread_deg) {
     q.problems.push_back("the views barely turn around the object: all " + std::to_string(q.views) +
-                         " lie within " + Fixed(q.view_spread_deg, 1) + " deg of one direction (need " +
-                         Fixed(options.min_view_spread_deg, 0) +
+                         " lie within " + Fixed(q.view_spread_deg, 1) +
+                         " deg of one direction (need " + Fixed(options.min_view_spread_deg, 0) +
                          "; a straight approach or a still object cannot give a 3D model: orbit it "
                          "or turn it)");
   }
-  if (q.views >= 2 && q.view_spread_deg >= options.min_view_spread_deg && up_source == "camera orbit" &&
-      q.azimuth_span_deg < options.min_orbit_azimuth_deg) {
+  if (q.views >= 2 && q.view_spread_deg >= options.min_view_spread_deg &&
+      up_source == "camera orbit" && q.azimuth_span_deg < options.min_orbit_azimuth_deg) {
     q.problems.push_back("the views cover only " + Fixed(q.azimuth_span_deg, 0) +
                          " deg of azimuth around the object (need " +
                          Fixed(options.min_orbit_azimuth_deg, 0) +
@@ -148,9 +152,10 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
                          "a still rig: --scene.mode moving-object)");
   }
   if (q.scale_frames >= 2 && q.scale_spread_percent > options.max_scale_spread_percent) {
-    q.problems.push_back("the frames disagree on the metric scale by " + Fixed(q.scale_spread_percent, 1) +
-                         " % (at most " + Fixed(options.max_scale_spread_percent, 1) +
-                         " %): the poses follow more than one rigid motion (the room and the object?)");
+    q.problems.push_back(
+        "the frames disagree on the metric scale by " + Fixed(q.scale_spread_percent, 1) +
+        " % (at most " + Fixed(options.max_scale_spread_percent, 1) +
+        " %): the poses follow more than one rigid motion (the room and the object?)");
   }
   if (q.extent_m.maxCoeff() > options.max_extent_m) {
     q.problems.push_back("the model is " + Fixed(1000 * q.extent_m.maxCoeff(), 0) +
@@ -188,7 +193,8 @@ BuildQuality BuildQuality::FromJson(const nlohmann::json& j) {
   q.points = j.value("points", 0);
   q.view_spread_deg = j.value("view_spread_deg", 0.0);
   q.azimuth_span_deg = j.value("azimuth_span_deg", 0.0);
-  if (j.contains("elevation_deg") && j["elevation_deg"].is_array() && j["elevation_deg"].size() == 2) {
+  if (j.contains("elevation_deg") && j["elevation_deg"].is_array() &&
+      j["elevation_deg"].size() == 2) {
     q.elevation_min_deg = j["elevation_deg"][0].get<double>();
     q.elevation_max_deg = j["elevation_deg"][1].get<double>();
   }
@@ -202,7 +208,8 @@ BuildQuality BuildQuality::FromJson(const nlohmann::json& j) {
   q.scale_frames = j.value("scale_frames", 0);
   if (j.contains("extent_mm") && j["extent_mm"].is_array() && j["extent_mm"].size() == 3) {
     q.extent_m = Eigen::Vector3d(j["extent_mm"][0].get<double>(), j["extent_mm"][1].get<double>(),
-                                 j["extent_mm"][2].get<double>()) / 1000.0;
+                                 j["extent_mm"][2].get<double>()) /
+                 1000.0;
   }
   q.up_source = j.value("up_from", std::string());
   q.problems = j.value("problems", std::vector<std::string>());
@@ -216,10 +223,10 @@ std::string BuildQuality::Summary() const {
     << " % of the sphere of directions, azimuth span " << Fixed(azimuth_span_deg, 0)
     << " deg, elevation " << Fixed(elevation_min_deg, 0) << " to " << Fixed(elevation_max_deg, 0)
     << " deg, spread " << Fixed(view_spread_deg, 1) << " deg\n";
-  s << "errors       reprojection RMS " << Fixed(reprojection_rms_px, 2) << " px, frame scales agree to "
-    << Fixed(scale_spread_percent, 2) << " % (" << scale_frames << " frames), extent "
-    << Fixed(1000 * extent_m.x(), 0) << " x " << Fixed(1000 * extent_m.y(), 0) << " x "
-    << Fixed(1000 * extent_m.z(), 0) << " mm\n";
+  s << "errors       reprojection RMS " << Fixed(reprojection_rms_px, 2)
+    << " px, frame scales agree to " << Fixed(scale_spread_percent, 2) << " % (" << scale_frames
+    << " frames), extent " << Fixed(1000 * extent_m.x(), 0) << " x "
+    << Fixed(1000 * extent_m.y(), 0) << " x " << Fixed(1000 * extent_m.z(), 0) << " mm\n";
   if (problems.empty()) {
     s << "verdict      ok";
   } else {

@@ -60,7 +60,7 @@ struct BuildQuality {
   double view_spread_deg = 0;
   double azimuth_span_deg = 0;  // Smallest azimuth interval holding every view.
   double elevation_min_deg = 0, elevation_max_deg = 0;
-  double sphere_fraction = 0;   // Solid-angle fraction of the cells that hold a view.
+  double sphere_fraction = 0;        // Solid-angle fraction of the cells that hold a view.
   std::vector<int> views_per_cell;   // kElevationBins rows of kAzimuthBins, row 0 at -90 deg.
   std::vector<int> points_per_cell;  // Distinct model points observed from each cell's views.
   double reprojection_rms_px = 0;

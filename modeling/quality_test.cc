@@ -18,8 +18,10 @@ Model ViewsAround(int n, double span_deg, double elevation_deg) {
   m.bbox_max_in_object = Eigen::Vector3d(0.05, 0.05, 0.05);
   m.points_in_object.assign(static_cast<size_t>(n + 1), Eigen::Vector3f::Zero());
   for (int k = 0; k < n; ++k) {
-    const double az = (n > 1 ? span_deg * k / (n - 1) : 0.0) * M_PI / 180, el = elevation_deg * M_PI / 180;
-    const Eigen::Vector3d centre = 0.5 * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    const double az = (n > 1 ? span_deg * k / (n - 1) : 0.0) * M_PI / 180,
+                 el = elevation_deg * M_PI / 180;
+    const Eigen::Vector3d centre = 0.5 * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                                         std::cos(el) * std::sin(az), std::sin(el));
     const Eigen::Vector3d z = -centre.normalized();
     const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
     Eigen::Matrix3d object_R_cam;
@@ -35,7 +37,8 @@ Model ViewsAround(int n, double span_deg, double elevation_deg) {
 }
 
 TEST(Quality, AFullOrbitCoversEveryAzimuthCellOfItsElevationBand) {
-  const BuildQuality q = AssessModel(ViewsAround(48, 352.5, 35), 0.7, {1.0, 1.001, 0.999}, "support plane", {});
+  const BuildQuality q =
+      AssessModel(ViewsAround(48, 352.5, 35), 0.7, {1.0, 1.001, 0.999}, "support plane", {});
   EXPECT_NEAR(q.azimuth_span_deg, 352.5, 0.1);
   EXPECT_NEAR(q.elevation_min_deg, 35, 1e-6);
   EXPECT_NEAR(q.view_spread_deg, 55, 0.5);  // 90 - 35 deg from the mean (straight up).
@@ -63,7 +66,8 @@ TEST(Quality, StraightApproachShortArcsDisagreeingScalesAndRoomSizedModelsArePro
   EXPECT_NE(arc.problems[0].find("only 40 deg of azimuth"), std::string::npos);
   // The same arc with a support plane is fine.
   EXPECT_TRUE(AssessModel(ViewsAround(10, 40, 30), 0.7, {}, "support plane", {}).problems.empty());
-  const BuildQuality scales = AssessModel(ViewsAround(48, 350, 35), 0.7, {1.0, 1.1, 0.9, 1.05, 0.95}, "support plane", {});
+  const BuildQuality scales =
+      AssessModel(ViewsAround(48, 350, 35), 0.7, {1.0, 1.1, 0.9, 1.05, 0.95}, "support plane", {});
   ASSERT_EQ(scales.problems.size(), 1u);
   EXPECT_NE(scales.problems[0].find("disagree on the metric scale"), std::string::npos);
   Model room = ViewsAround(48, 350, 35);

@@ -18,7 +18,8 @@ namespace {
 class PixelGrid {
  public:
   PixelGrid(const StereoFeatures& s, double cell) : s_(s), cell_(cell) {
-    for (size_t k = 0; k < s.size_pairs(); ++k) cells_[Key(s.left_px[k].x, s.left_px[k].y)].push_back(static_cast<int>(k));
+    for (size_t k = 0; k < s.size_pairs(); ++k)
+      cells_[Key(s.left_px[k].x, s.left_px[k].y)].push_back(static_cast<int>(k));
   }
 
   // Index of the feature nearest to (x, y) within `radius` whose disparity is within
@@ -50,7 +51,9 @@ class PixelGrid {
 
  private:
   int Cell(float v) const { return static_cast<int>(std::floor(v / cell_)); }
-  static int64_t Pack(int x, int y) { return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y); }
+  static int64_t Pack(int x, int y) {
+    return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y);
+  }
   int64_t Key(float x, float y) const { return Pack(Cell(x), Cell(y)); }
 
   const StereoFeatures& s_;
@@ -141,11 +144,14 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
   std::vector<int> probes;
   const int count = std::min(options.probes, n);
   for (int p = 0; p < count; ++p) {
-    const int f = static_cast<int>(std::lround((n - 1) * (count > 1 ? double(p) / (count - 1) : 0.0)));
+    const int f =
+        static_cast<int>(std::lround((n - 1) * (count > 1 ? double(p) / (count - 1) : 0.0)));
     if (probes.empty() || probes.back() != f) probes.push_back(f);
   }
   std::vector<std::unique_ptr<PixelGrid>> grids(frames.size());
-  for (int f : probes) grids[static_cast<size_t>(f)] = std::make_unique<PixelGrid>(frames[static_cast<size_t>(f)].stereo, 4.0);
+  for (int f : probes)
+    grids[static_cast<size_t>(f)] =
+        std::make_unique<PixelGrid>(frames[static_cast<size_t>(f)].stereo, 4.0);
   const double max_distance = norm_type == cv::NORM_HAMMING ? 64.0 : 0.5;
   BeginStage(progress, "scene", frames.size());
   ParallelFor(frames.size(), threads, progress, [&](size_t f, int) {
@@ -154,8 +160,9 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
     for (int p : probes) {
       if (std::abs(p - static_cast<int>(f)) > options.probe_gap) eligible.push_back(p);
     }
-    const int need = std::max(options.min_static_probes,
-                              static_cast<int>(std::ceil(options.min_static_fraction * eligible.size())));
+    const int need =
+        std::max(options.min_static_probes,
+                 static_cast<int>(std::ceil(options.min_static_fraction * eligible.size())));
     if (static_cast<int>(eligible.size()) < need) return;
     for (size_t k = 0; k < s.size_pairs(); ++k) {
       const float disparity = s.left_px[k].x - s.right_px[k].x;
@@ -163,14 +170,16 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
       for (size_t q = 0; q < eligible.size() && hits < need; ++q) {
         // Stop early once the remaining probes cannot reach `need`.
         if (hits + static_cast<int>(eligible.size() - q) < need) break;
-        hits += grids[static_cast<size_t>(eligible[q])]->FindStatic(
-                    s.left_px[k].x, s.left_px[k].y, disparity, s.descriptors.row(static_cast<int>(k)),
-                    options.static_px, options.static_disparity_px, max_distance, norm_type) >= 0;
+        hits +=
+            grids[static_cast<size_t>(eligible[q])]->FindStatic(
+                s.left_px[k].x, s.left_px[k].y, disparity, s.descriptors.row(static_cast<int>(k)),
+                options.static_px, options.static_disparity_px, max_distance, norm_type) >= 0;
       }
       report.is_static[f][k] = hits >= need;
     }
   });
-  for (const auto& v : report.is_static) report.features_static += static_cast<int>(std::count(v.begin(), v.end(), 1));
+  for (const auto& v : report.is_static)
+    report.features_static += static_cast<int>(std::count(v.begin(), v.end(), 1));
   report.static_fraction =
       report.features_total ? double(report.features_static) / report.features_total : 0.0;
   // Still edges over pairs of frames far apart (the first half against the second).
@@ -197,7 +206,8 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
 
 void KeepFeatures(FrameFeatures* frame, const std::vector<char>& keep) {
   StereoFeatures& s = frame->stereo;
-  if (keep.size() != s.size_pairs()) throw Error("KeepFeatures: mask size does not match the features");
+  if (keep.size() != s.size_pairs())
+    throw Error("KeepFeatures: mask size does not match the features");
   auto filter = [&](auto& v) {
     if (v.size() != keep.size()) return;
     size_t out = 0;
