@@ -16,20 +16,7 @@ double Num(const nlohmann::json& j, const char* a, const char* b = nullptr) {
 }  // namespace
 
 std::string QualityText(const nlohmann::json& quality) {
-  std::string text = BuildQuality::FromJson(quality).Summary();
-  // "coverage     ..." -> "quality: coverage ..." aligned with the other lines.
-  std::string out;
-  size_t start = 0;
-  while (start < text.size()) {
-    size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    const std::string line = text.substr(start, end - start);
-    const size_t gap = line.find("  ");
-    out += (out.empty() ? "" : "\n") + std::string("quality ") + line.substr(0, gap) +
-           std::string(gap < 8 ? 8 - gap : 1, ' ') + line.substr(line.find_first_not_of(' ', gap));
-    start = end + 1;
-  }
-  return out;
+  return BuildQuality::FromJson(quality).Summary("quality ", 9);
 }
 
 std::string FormatBuildSummary(const nlohmann::json& s) {

@@ -189,15 +189,13 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   clock.Restart();
   const SceneReport scene = AnalyseScene(frames, norm_type, options.scene, threads, progress);
   if (scene.scene == "moving-object") {
+    size_t moving = 0;
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<char> keep(scene.is_static[f].size());
       for (size_t k = 0; k < keep.size(); ++k) keep[k] = !scene.is_static[f][k];
       KeepFeatures(&frames[f], keep);
+      moving += frames[f].stereo.size_pairs();
     }
-  }
-  if (scene.scene == "moving-object") {
-    size_t moving = 0;
-    for (const auto& f : frames) moving += f.stereo.size_pairs();
     if (static_cast<int>(moving) < options.min_stable_features) {
       throw Error(capture.path() + ": moving-object capture, but " + std::to_string(scene.features_static) +
                   " of " + std::to_string(scene.features_total) + " features are static and only " +
@@ -210,8 +208,8 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   summary["scene"] = {{"kind", scene.scene},
                       {"decided", scene.decided_automatically ? "auto" : "set"},
                       {"static_features", scene.features_static},
-                      {"static_fraction", scene.static_fraction}};
-  summary["scene"]["static_edge_fraction"] = scene.static_edge_fraction;
+                      {"static_fraction", scene.static_fraction},
+                      {"static_edge_fraction", scene.static_edge_fraction}};
   Message(progress, "scene: " + scene.scene + " (" + std::to_string(scene.features_static) + " of " +
                         std::to_string(scene.features_total) + " features static, " +
                         std::to_string(static_cast<int>(std::lround(100 * scene.static_edge_fraction))) +

@@ -2,6 +2,7 @@
 // tilted by hand before a still, verged rig; two H.264 videos), read as shipped. A model from
 // every second frame, built as a moving-object capture, is found in every frame of the
 // recording, and its poses agree with the model's own poses of the same frames.
+#include <algorithm>
 #include <cmath>
 #include <map>
 

@@ -27,6 +27,7 @@
 #include "io/progress.h"
 #include "modeling/colmap_database.h"
 #include "modeling/colmap_io.h"
+#include "modeling/numeric.h"
 
 extern char** environ;
 
@@ -47,14 +48,6 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
   m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return m;
-}
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
 }
 
 std::string TailOfFile(const std::string& path, size_t max_lines) {

@@ -6,25 +6,12 @@
 #include <sstream>
 
 #include "io/options.h"
+#include "modeling/numeric.h"
 
 namespace aerograsp {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 }  // namespace
 
@@ -217,20 +204,25 @@ BuildQuality BuildQuality::FromJson(const nlohmann::json& j) {
   return q;
 }
 
-std::string BuildQuality::Summary() const {
+std::string BuildQuality::Summary(const std::string& prefix, int label_width) const {
+  auto label = [&](const std::string& name) {
+    const int pad = std::max(1, label_width - static_cast<int>(name.size()));
+    return prefix + name + std::string(static_cast<size_t>(pad), ' ');
+  };
   std::ostringstream s;
-  s << "coverage     " << views << " views, " << Fixed(100 * sphere_fraction, 0)
+  s << label("coverage") << views << " views, " << Fixed(100 * sphere_fraction, 0)
     << " % of the sphere of directions, azimuth span " << Fixed(azimuth_span_deg, 0)
     << " deg, elevation " << Fixed(elevation_min_deg, 0) << " to " << Fixed(elevation_max_deg, 0)
     << " deg, spread " << Fixed(view_spread_deg, 1) << " deg\n";
-  s << "errors       reprojection RMS " << Fixed(reprojection_rms_px, 2)
+  s << label("errors") << "reprojection RMS " << Fixed(reprojection_rms_px, 2)
     << " px, frame scales agree to " << Fixed(scale_spread_percent, 2) << " % (" << scale_frames
     << " frames), extent " << Fixed(1000 * extent_m.x(), 0) << " x "
     << Fixed(1000 * extent_m.y(), 0) << " x " << Fixed(1000 * extent_m.z(), 0) << " mm\n";
+  s << label("verdict");
   if (problems.empty()) {
-    s << "verdict      ok";
+    s << "ok";
   } else {
-    s << "verdict      " << (partial ? "PARTIAL model: " : "refused: ");
+    s << (partial ? "PARTIAL model: " : "refused: ");
     for (size_t k = 0; k < problems.size(); ++k) s << (k ? "; " : "") << problems[k];
   }
   return s.str();

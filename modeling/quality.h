@@ -73,8 +73,9 @@ struct BuildQuality {
 
   nlohmann::json ToJson() const;
   static BuildQuality FromJson(const nlohmann::json& j);
-  // Three lines for a terminal: coverage, errors, verdict.
-  std::string Summary() const;
+  // Three lines for a terminal: coverage, errors, verdict, each labelled `prefix` + the part's
+  // name padded to `label_width`.
+  std::string Summary(const std::string& prefix = "", int label_width = 13) const;
 };
 
 // Assesses a finished model. `frame_scales` are the frames' own stereo scales

@@ -9,6 +9,7 @@
 #include "io/error.h"
 #include "io/options.h"
 #include "io/progress.h"
+#include "modeling/numeric.h"
 #include "modeling/parallel.h"
 
 namespace aerograsp {
@@ -22,27 +23,27 @@ class PixelGrid {
       cells_[Key(s.left_px[k].x, s.left_px[k].y)].push_back(static_cast<int>(k));
   }
 
-  // Index of the feature nearest to (x, y) within `radius` whose disparity is within
-  // `disparity_tol` of `disparity` and whose descriptor distance to `desc` is below
+  // Index of the feature nearest to feature `k` of `query` within `radius` in the left image,
+  // whose disparity differs by at most `disparity_tol` and whose descriptor distance is at most
   // `max_distance`; -1 when none.
-  int FindStatic(float x, float y, float disparity, const cv::Mat& desc, double radius,
-                 double disparity_tol, double max_distance, int norm_type) const {
+  int FindStatic(const StereoFeatures& query, int k, double radius, double disparity_tol,
+                 double max_distance, int norm_type) const {
     int best = -1;
     double best_d = radius;
-    const int cx = Cell(x), cy = Cell(y);
+    const cv::Point2f& q = query.left_px[static_cast<size_t>(k)];
+    const int cx = Cell(q.x), cy = Cell(q.y);
     for (int dy = -1; dy <= 1; ++dy) {
       for (int dx = -1; dx <= 1; ++dx) {
         const auto it = cells_.find(Pack(cx + dx, cy + dy));
         if (it == cells_.end()) continue;
-        for (int k : it->second) {
-          const cv::Point2f& p = s_.left_px[static_cast<size_t>(k)];
-          const double d = std::hypot(p.x - x, p.y - y);
-          if (d > best_d) continue;
-          const float disp = p.x - s_.right_px[static_cast<size_t>(k)].x;
-          if (std::abs(disp - disparity) > disparity_tol) continue;
-          if (DescriptorDistance(desc, s_.descriptors.row(k), norm_type) > max_distance) continue;
-          best_d = d;
-          best = k;
+        for (int j : it->second) {
+          const StereoMotion motion = MotionBetween(query, k, s_, j);
+          if (motion.left_px > best_d || motion.disparity_px > disparity_tol) continue;
+          if (DescriptorDistance(query.descriptors.row(k), s_.descriptors.row(j), norm_type) >
+              max_distance)
+            continue;
+          best_d = motion.left_px;
+          best = j;
         }
       }
     }
@@ -165,15 +166,13 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
                  static_cast<int>(std::ceil(options.min_static_fraction * eligible.size())));
     if (static_cast<int>(eligible.size()) < need) return;
     for (size_t k = 0; k < s.size_pairs(); ++k) {
-      const float disparity = s.left_px[k].x - s.right_px[k].x;
       int hits = 0;
       for (size_t q = 0; q < eligible.size() && hits < need; ++q) {
         // Stop early once the remaining probes cannot reach `need`.
         if (hits + static_cast<int>(eligible.size() - q) < need) break;
-        hits +=
-            grids[static_cast<size_t>(eligible[q])]->FindStatic(
-                s.left_px[k].x, s.left_px[k].y, disparity, s.descriptors.row(static_cast<int>(k)),
-                options.static_px, options.static_disparity_px, max_distance, norm_type) >= 0;
+        hits += grids[static_cast<size_t>(eligible[q])]->FindStatic(
+                    s, static_cast<int>(k), options.static_px, options.static_disparity_px,
+                    max_distance, norm_type) >= 0;
       }
       report.is_static[f][k] = hits >= need;
     }
@@ -188,10 +187,7 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
     still.push_back(StillEdgeFraction(frames[static_cast<size_t>(k)].thumbnail,
                                       frames[static_cast<size_t>(k + n / 2)].thumbnail));
   }
-  if (!still.empty()) {
-    std::nth_element(still.begin(), still.begin() + still.size() / 2, still.end());
-    report.static_edge_fraction = still[still.size() / 2];
-  }
+  report.static_edge_fraction = Median(still);
   if (options.mode == "auto") {
     report.scene = report.static_fraction >= options.moving_fraction ||
                            report.static_edge_fraction >= options.moving_edge_fraction

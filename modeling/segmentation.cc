@@ -235,9 +235,11 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   }
 
   if (o.mode == "auto") {
-    for (size_t i = 0; i < n && cameras_orbit; ++i) {
-      const Eigen::Vector3d d = pts[i] - centre;
-      if ((d - d.dot(up) * up).norm() > o.max_axis_distance_fraction * orbit_radius) out.keep[i] = 0;
+    if (cameras_orbit) {
+      for (size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d d = pts[i] - centre;
+        if ((d - d.dot(up) * up).norm() > o.max_axis_distance_fraction * orbit_radius) out.keep[i] = 0;
+      }
     }
     int num_clusters = 0;
     const std::vector<int> label = Cluster(pts, out.keep, o.cluster_radius_m, &num_clusters);

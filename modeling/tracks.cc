@@ -41,6 +41,14 @@ void TrackOptions::Register(OptionRegistry* r) {
       .Range(2, 100);
 }
 
+StereoMotion MotionBetween(const StereoFeatures& a, int ka, const StereoFeatures& b, int kb) {
+  const cv::Point2f& la = a.left_px[static_cast<size_t>(ka)];
+  const cv::Point2f& lb = b.left_px[static_cast<size_t>(kb)];
+  const float da = la.x - a.right_px[static_cast<size_t>(ka)].x;
+  const float db = lb.x - b.right_px[static_cast<size_t>(kb)].x;
+  return {std::hypot(la.x - lb.x, la.y - lb.y), std::abs(da - db)};
+}
+
 bool MatchFramePair(const FrameFeatures& fi, const FrameFeatures& fj, int i, int j,
                     const RectifiedStereo& rect, int norm_type, const TrackOptions& o,
                     PairMatches* out) {
@@ -62,12 +70,8 @@ bool MatchFramePair(const FrameFeatures& fi, const FrameFeatures& fj, int i, int
     const int qi = m[0].queryIdx, tj = m[0].trainIdx;
     if (ba[static_cast<size_t>(tj)].empty() || ba[static_cast<size_t>(tj)][0].trainIdx != qi) continue;
     if (o.min_motion_px > 0) {
-      const cv::Point2f &la = a.left_px[static_cast<size_t>(qi)], &lb = b.left_px[static_cast<size_t>(tj)];
-      const float da = la.x - a.right_px[static_cast<size_t>(qi)].x;
-      const float db = lb.x - b.right_px[static_cast<size_t>(tj)].x;
-      if (std::hypot(la.x - lb.x, la.y - lb.y) < o.min_motion_px &&
-          std::abs(da - db) < o.min_motion_disparity_px)
-        continue;
+      const StereoMotion motion = MotionBetween(a, qi, b, tj);
+      if (motion.left_px < o.min_motion_px && motion.disparity_px < o.min_motion_disparity_px) continue;
     }
     candidates.emplace_back(qi, tj);
   }

@@ -60,6 +60,14 @@ struct FrameFeatures {
   cv::Mat thumbnail;  // Rectified left grey image, 160 px wide (the scene analysis' image test).
 };
 
+// How far stable feature `ka` of `a` lies from `kb` of `b`: in the rectified left image and in
+// disparity, px. A still point of the room has both near zero between frames.
+struct StereoMotion {
+  double left_px = 0;
+  double disparity_px = 0;
+};
+StereoMotion MotionBetween(const StereoFeatures& a, int ka, const StereoFeatures& b, int kb);
+
 // Verified matches between two frames: pairs (feature in i, feature in j).
 struct PairMatches {
   int i = 0, j = 0;

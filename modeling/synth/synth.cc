@@ -1064,6 +1064,19 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   // Distractor boxes around the object (approach: none in the corridor the camera comes down).
   Rng scene_rng(StreamSeed(options_.seed, kStreamScene, 0));
   const double approach_azimuth = scene_rng.Uniform(0, 2 * kPi);
+  auto draw_size = [&] {
+    return Eigen::Vector3d(scene_rng.Uniform(0.06, 0.14), scene_rng.Uniform(0.05, 0.12),
+                           scene_rng.Uniform(0.04, 0.12));
+  };
+  // A box of footprint radius `radius` at `c` keeps 2 cm from every distractor placed so far.
+  auto clear_of_distractors = [&](const Eigen::Vector3d& c, double radius) {
+    for (const SynthBox& o : distractors_) {
+      if ((o.object_from_box.translation() - c).head<2>().norm() <=
+          radius + 0.5 * o.size_m.head<2>().norm() + 0.02)
+        return false;
+    }
+    return true;
+  };
   if (turntable) {
     // Around the disc, each inside the left image and never between the rig and the object.
     const int count = options_.turntable_room_dominates ? std::min(12, 2 * options_.distractors)
@@ -1078,18 +1091,12 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     const double object_far = (left_from_room_ * room_target).norm() + reach;
     for (int i = 0, attempts = 0; i < count && attempts < 4000; ++attempts) {
       SynthBox b;
-      b.size_m = Eigen::Vector3d(scene_rng.Uniform(0.06, 0.14), scene_rng.Uniform(0.05, 0.12),
-                                 scene_rng.Uniform(0.04, 0.12));
+      b.size_m = draw_size();
       const double ring = scene_rng.Uniform(kSynthDiscRadiusM + 0.06, ring_max);
       const double az = scene_rng.Uniform(0, 2 * kPi), yaw = scene_rng.Uniform(0, kPi);
       const Eigen::Vector3d c(ring * std::cos(az), ring * std::sin(az), 0.5 * b.size_m.z());
       const double radius = 0.5 * b.size_m.head<2>().norm();
-      bool clear = ring > kSynthDiscRadiusM + radius + 0.03;
-      for (const SynthBox& o : distractors_) {
-        clear = clear && (o.object_from_box.translation() - c).head<2>().norm() >
-                             radius + 0.5 * o.size_m.head<2>().norm() + 0.02;
-      }
-      if (!clear) continue;
+      if (ring <= kSynthDiscRadiusM + radius + 0.03 || !clear_of_distractors(c, radius)) continue;
       b.object_from_box.linear() =
           Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       b.object_from_box.translation() = c;
@@ -1110,8 +1117,7 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   } else if (scene) {
     for (int i = 0, attempts = 0; i < options_.distractors && attempts < 1000; ++attempts) {
       SynthBox b;
-      b.size_m = Eigen::Vector3d(scene_rng.Uniform(0.06, 0.14), scene_rng.Uniform(0.05, 0.12),
-                                 scene_rng.Uniform(0.04, 0.12));
+      b.size_m = draw_size();
       const double ring = scene_rng.Uniform(0.2, 0.45), az = scene_rng.Uniform(0, 2 * kPi);
       const double yaw = scene_rng.Uniform(0, kPi);
       if (options_.kind == "approach") {
@@ -1120,12 +1126,9 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
       }
       const Eigen::Vector3d c(ring * std::cos(az), ring * std::sin(az), 0.5 * b.size_m.z());
       const double radius = 0.5 * b.size_m.head<2>().norm();
-      bool clear = c.head<2>().norm() > radius + 0.5 * object_.size_m.head<2>().norm() + 0.03;
-      for (const SynthBox& o : distractors_) {
-        clear = clear && (o.object_from_box.translation() - c).head<2>().norm() >
-                             radius + 0.5 * o.size_m.head<2>().norm() + 0.02;
-      }
-      if (!clear) continue;
+      if (c.head<2>().norm() <= radius + 0.5 * object_.size_m.head<2>().norm() + 0.03 ||
+          !clear_of_distractors(c, radius))
+        continue;
       b.object_from_box.linear() =
           Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       b.object_from_box.translation() = c;
