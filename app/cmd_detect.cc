@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -12,6 +13,7 @@
 #include "app/cli_options.h"
 #include "app/command.h"
 #include "app/pose_error.h"
+#include "io/atomic_file.h"
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
@@ -34,6 +36,20 @@ struct GroundTruth {
   Eigen::Vector3d centre_in_object = Eigen::Vector3d::Zero();  // Centre of the object's box.
 };
 
+// "" when T is a rotation and a translation (finite, last row 0 0 0 1, R orthonormal with
+// determinant +1 to 1e-6), else what is wrong.
+std::string RigidTransformProblem(const Eigen::Matrix4d& T) {
+  if (!T.allFinite()) return "not finite";
+  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
+    return "last row is not 0 0 0 1";
+  }
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (off > 1e-6) return "rotation part is not orthonormal, |R^T R - I| = " + std::to_string(off);
+  if (R.determinant() < 0) return "rotation part is a reflection (determinant -1)";
+  return "";
+}
+
 GroundTruth ReadGroundTruth(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open the ground truth");
@@ -52,7 +68,15 @@ GroundTruth ReadGroundTruth(const std::string& path) {
       const auto& T = f.at("T_left_from_object");
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) frame.left_from_object(r, c) = T.at(r).at(c).get<double>();
-      gt.frames[f.at("name").get<std::string>()] = frame;
+      const std::string name = f.at("name").get<std::string>();
+      const std::string rigid = RigidTransformProblem(frame.left_from_object);
+      if (!rigid.empty()) {
+        throw Error(path + ": frame " + name + ": T_left_from_object is not a rigid transform (" +
+                    rigid + ")");
+      }
+      if (!gt.frames.emplace(name, frame).second) {
+        throw Error(path + ": frame " + name + " is listed twice");
+      }
     }
     return gt;
   } catch (const nlohmann::json::exception& e) {
@@ -115,6 +139,7 @@ struct DetectState {
   std::string output;
   std::string annotate;
   bool no_window = false;
+  bool stop_on_bad_frame = false;
   CaptureOptions capture;
   DetectorOptions detector;
   StereoMatchOptions stereo;
@@ -139,6 +164,14 @@ OutputGuard DetectGuard(const DetectState& s) {
 // Usage errors (bad or out-of-range options, a bad config, an output onto an input) are thrown
 // while parsing, before any file is read, as in every command: exit code 2.
 void ApplyOptions(DetectState& s) {
+  for (size_t i = 0; i + 1 < s.inputs.size(); ++i) {
+    for (size_t j = i + 1; j + 1 < s.inputs.size(); ++j) {
+      if (SamePath(s.inputs[i], s.inputs[j])) {
+        throw UsageError(s.inputs[j] + ": the model " + s.inputs[i] +
+                         " is given twice (its detections could not be told apart)");
+      }
+    }
+  }
   DetectGuard(s).Check();
   s.cli->Apply();
   DetectGuard(s).Check();  // Again, with the capture options.
@@ -149,72 +182,137 @@ void ApplyOptions(DetectState& s) {
   }
 }
 
+// Where the JSON lines go: stdout (flushed per line) or -o FILE (flushed per line into the
+// temporary file, renamed into place when the run ends, also when it ends early).
+class LineSink {
+ public:
+  LineSink(const std::string& path, bool print) : print_(print) {
+    if (!path.empty()) file_ = std::make_unique<AtomicFileWriter>(path);
+  }
+  void Write(const nlohmann::json& line) {
+    const std::string text = line.dump() + "\n";
+    if (file_) {
+      file_->Write(text);
+    } else if (print_) {
+      std::cout << text << std::flush;
+    }
+  }
+  void Commit() {
+    if (file_) file_->Commit();
+  }
+
+ private:
+  bool print_;
+  std::unique_ptr<AtomicFileWriter> file_;
+};
+
+// A frame that could not be read or processed: its line, and a warning naming it.
+nlohmann::json BadFrameLine(const std::string& name, const std::string& error) {
+  return {{"frame", name}, {"error", error}};
+}
+
 int RunDetect(DetectState& s, CommandContext& context) {
   if (s.cli->wrote_config()) return 0;
   if (s.no_window) s.detector.moving_window = false;
   const std::string capture_path = s.inputs.back();
+  const std::vector<std::string> model_files(s.inputs.begin(), s.inputs.end() - 1);
   std::vector<Model> models;
-  for (size_t i = 0; i + 1 < s.inputs.size(); ++i) models.push_back(ReadModel(s.inputs[i]));
+  for (const std::string& file : model_files) models.push_back(ReadModel(file));
   const auto capture = Capture::Open(capture_path, s.capture);
   for (const auto& w : capture->warnings()) context.Warn(w);
   Detector detector(models, capture->calibration(), s.detector, s.stereo, s.arm);
   if (!s.annotate.empty()) std::filesystem::create_directories(s.annotate);
+  GroundTruth gt;
+  if (!s.ground_truth.empty()) gt = ReadGroundTruth(s.ground_truth);
 
-  std::ostringstream lines;
+  LineSink sink(s.output, !context.flags().json);
   Progress* progress = context.progress();
   BeginStage(progress, "detect", capture->size());
   std::vector<int> found(models.size(), 0);
   double total_ms = 0;
-  GroundTruth gt;
-  if (!s.ground_truth.empty()) gt = ReadGroundTruth(s.ground_truth);
+  size_t processed = 0;
+  std::vector<std::string> bad_frames;
   std::vector<Score> scores(models.size());
-  for (size_t i = 0; i < capture->size(); ++i) {
-    CheckCancelled(progress);
-    const StereoFrame frame = capture->Read(i);
-    const FrameDetections result = detector.Process(frame);
-    total_ms += result.total_ms;
-    for (size_t m = 0; m < result.detections.size(); ++m) {
-      const Detection& d = result.detections[m];
-      found[m] += d.found;
-      if (!s.ground_truth.empty()) {
-        auto it = gt.frames.find(frame.name);
-        if (it == gt.frames.end()) {
-          throw Error(s.ground_truth + ": no ground truth for frame " + frame.name);
+  try {
+    for (size_t i = 0; i < capture->size(); ++i) {
+      CheckCancelled(progress);
+      const std::string& name = capture->frame_name(i);
+      StereoFrame frame;
+      FrameDetections result;
+      try {
+        frame = capture->Read(i);
+        result = detector.Process(frame);
+      } catch (const CancelledError&) {
+        throw;
+      } catch (const std::exception& e) {
+        const std::string what = dynamic_cast<const cv::Exception*>(&e)
+                                     ? static_cast<const cv::Exception&>(e).err
+                                     : std::string(e.what());
+        sink.Write(BadFrameLine(name, what));
+        context.Warn("frame " + name + ": " + what);
+        bad_frames.push_back(name);
+        if (s.stop_on_bad_frame) {
+          throw Error("frame " + name + ": " + what + " (stopped: --stop-on-bad-frame)");
         }
-        scores[m].Add(gt, it->second, d);
+        Advance(progress, i + 1);
+        continue;
       }
-      nlohmann::json line = DetectionToJson(d, frame.name);
-      line["time_ms"]["rectify"] = result.rectify_ms;
-      line["time_ms"]["frame"] = result.total_ms;
-      lines << line.dump() << "\n";
-    }
-    if (!s.annotate.empty()) {
-      cv::Mat image;
-      detector.rectified().RectifyLeft(frame.left, &image);
+      ++processed;
+      total_ms += result.total_ms;
       for (size_t m = 0; m < result.detections.size(); ++m) {
-        DrawDetection(result.detections[m], detector.models()[m], detector.rectified(), &image);
+        const Detection& d = result.detections[m];
+        found[m] += d.found;
+        if (!s.ground_truth.empty()) {
+          auto it = gt.frames.find(frame.name);
+          if (it == gt.frames.end()) {
+            throw Error(s.ground_truth + ": no ground truth for frame " + frame.name);
+          }
+          scores[m].Add(gt, it->second, d);
+        }
+        nlohmann::json line = DetectionToJson(d, frame.name);
+        line["model_file"] = model_files[m];
+        line["time_ms"]["rectify"] = result.rectify_ms;
+        line["time_ms"]["frame"] = result.total_ms;
+        sink.Write(line);
       }
-      const std::string path = (std::filesystem::path(s.annotate) /
-                                (std::filesystem::path(frame.name).stem().string() + ".jpg"))
-                                   .string();
-      if (!cv::imwrite(path, image)) throw Error("cannot write the annotated frame " + path);
+      if (!s.annotate.empty()) {
+        cv::Mat image;
+        detector.rectified().RectifyLeft(frame.left, &image);
+        for (size_t m = 0; m < result.detections.size(); ++m) {
+          DrawDetection(result.detections[m], detector.models()[m], detector.rectified(), &image);
+        }
+        const std::string path = (std::filesystem::path(s.annotate) /
+                                  (std::filesystem::path(frame.name).stem().string() + ".jpg"))
+                                     .string();
+        std::vector<uchar> jpeg;
+        if (!cv::imencode(".jpg", image, jpeg)) {
+          throw Error("cannot encode the annotated frame " + path);
+        }
+        WriteFileAtomic(path, std::string(jpeg.begin(), jpeg.end()));
+      }
+      Advance(progress, i + 1);
     }
-    Advance(progress, i + 1);
+  } catch (...) {
+    sink.Commit();  // The lines decided so far are kept, whatever ended the run.
+    throw;
   }
-  if (!s.output.empty()) WriteFileAtomic(s.output, lines.str());
+  sink.Commit();
 
   std::ostringstream text;
   nlohmann::json summary = {{"capture", capture_path},
                             {"frames", capture->size()},
-                            {"mean_frame_ms", capture->size() ? total_ms / capture->size() : 0},
+                            {"frames_processed", processed},
+                            {"bad_frames", bad_frames},
+                            {"mean_frame_ms", processed ? total_ms / processed : 0},
                             {"models", nlohmann::json::array()}};
   text << "\n"
-       << capture->size() << " frames, " << (capture->size() ? total_ms / capture->size() : 0)
+       << capture->size() << " frames, " << (processed ? total_ms / processed : 0)
        << " ms per frame\n";
   for (size_t m = 0; m < models.size(); ++m) {
-    text << "  " << models[m].name << ": found in " << found[m] << " / " << capture->size()
-         << " frames\n";
-    nlohmann::json entry = {{"name", models[m].name}, {"found_frames", found[m]}};
+    text << "  " << models[m].name << " (" << model_files[m] << "): found in " << found[m] << " / "
+         << processed << " frames\n";
+    nlohmann::json entry = {
+        {"name", models[m].name}, {"file", model_files[m]}, {"found_frames", found[m]}};
     if (!s.ground_truth.empty()) {
       const nlohmann::json sc = scores[m].Json();
       entry["ground_truth"] = sc;
@@ -238,9 +336,13 @@ int RunDetect(DetectState& s, CommandContext& context) {
     summary["models"].push_back(entry);
   }
   if (!s.output.empty()) text << "wrote " << s.output << "\n";
-  if (s.output.empty() && !context.flags().json) std::cout << lines.str();
   context.Print(text.str());
   context.EmitJson(summary);
+  if (!bad_frames.empty()) {
+    throw Error(std::to_string(bad_frames.size()) + " of " + std::to_string(capture->size()) +
+                " frames could not be read or processed (their lines carry the error), first: " +
+                bad_frames.front());
+  }
   return 0;
 }
 
@@ -261,6 +363,9 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
                   "Score against a rendered capture's gt.json: detection rate, pose errors");
   cmd->add_flag("--no-window", state->no_window,
                 "Search the whole frame every time (no moving window)");
+  cmd->add_flag("--stop-on-bad-frame", state->stop_on_bad_frame,
+                "Stop at the first frame that cannot be read (default: report it as a result line "
+                "with its error and go on; the exit code is 1 either way)");
   state->capture.Register(&state->registry);
   state->detector.Register(&state->registry);
   state->stereo.Register(&state->registry);

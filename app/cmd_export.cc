@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "app/command.h"
+#include "io/atomic_file.h"
 #include "io/error.h"
 #include "io/model_io.h"
 #include "io/output_guard.h"
@@ -60,40 +61,8 @@ int RunExport(const ExportCommand& cmd, CommandContext& context) {
   }
   nlohmann::json outputs = nlohmann::json::array();
   std::string text;
-  if (!cmd.ply_path.empty()) {
-    BeginStage(progress, "writing PLY", 0);
-    ExportModelPly(model, cmd.ply_path);
-    outputs.push_back({{"format", "ply"},
-                       {"path", cmd.ply_path},
-                       {"points", model.num_points()},
-                       {"bytes", SizeOf(cmd.ply_path)}});
-    text += "wrote " + cmd.ply_path + "  (binary PLY, " + std::to_string(model.num_points()) +
-            " points with colours)\n";
-  }
-  if (!cmd.json_path.empty()) {
-    BeginStage(progress, "writing JSON", 0);
-    ExportModelJson(model, cmd.json_path);
-    outputs.push_back(
-        {{"format", "json"}, {"path", cmd.json_path}, {"bytes", SizeOf(cmd.json_path)}});
-    text += "wrote " + cmd.json_path + "  (JSON, descriptors base64)\n";
-  }
-  if (!cmd.colmap_dir.empty()) {
-    BeginStage(progress, "writing COLMAP model", 0);
-    ExportModelColmap(model, cmd.colmap_dir);
-    const std::filesystem::path dir(cmd.colmap_dir);
-    outputs.push_back({{"format", "colmap"},
-                       {"path", cmd.colmap_dir},
-                       {"cameras", 2},
-                       {"images", 2 * model.views.size()},
-                       {"points", model.num_points()},
-                       {"observations", model.observations.size()},
-                       {"bytes", SizeOf(dir / "cameras.txt") + SizeOf(dir / "images.txt") +
-                                     SizeOf(dir / "points3D.txt")}});
-    text += "wrote " + cmd.colmap_dir + "/{cameras,images,points3D}.txt  (COLMAP text model: " +
-            std::to_string(2 * model.views.size()) + " images of the original cameras, " +
-            std::to_string(model.num_points()) + " points, " +
-            std::to_string(model.observations.size()) + " observations)\n";
-  }
+  // The workspace (a folder of images and a database, written in place) comes first: it is the
+  // output most likely to fail (it re-reads the capture), and nothing else is written then.
   if (!cmd.colmap_workspace.empty()) {
     nlohmann::json ws = ExportColmapWorkspace(model, cmd.colmap_workspace, "", progress);
     const std::string dir = cmd.colmap_workspace;
@@ -104,6 +73,46 @@ int RunExport(const ExportCommand& cmd, CommandContext& context) {
             "--import_path " + dir + "/sparse/0\n";
     ws["format"] = "colmap-workspace";
     outputs.push_back(ws);
+  }
+  // The file outputs are one transaction: all are written to temporary files, then renamed, so
+  // a failure (a full disk) leaves every old output as it was.
+  OutputTransaction transaction;
+  if (!cmd.ply_path.empty()) {
+    BeginStage(progress, "writing PLY", 0);
+    ExportModelPly(model, cmd.ply_path);
+    outputs.push_back({{"format", "ply"}, {"path", cmd.ply_path}, {"points", model.num_points()}});
+    text += "wrote " + cmd.ply_path + "  (binary PLY, " + std::to_string(model.num_points()) +
+            " points with colours)\n";
+  }
+  if (!cmd.json_path.empty()) {
+    BeginStage(progress, "writing JSON", 0);
+    ExportModelJson(model, cmd.json_path);
+    outputs.push_back({{"format", "json"}, {"path", cmd.json_path}});
+    text += "wrote " + cmd.json_path + "  (JSON, descriptors base64)\n";
+  }
+  if (!cmd.colmap_dir.empty()) {
+    BeginStage(progress, "writing COLMAP model", 0);
+    ExportModelColmap(model, cmd.colmap_dir);
+    outputs.push_back({{"format", "colmap"},
+                       {"path", cmd.colmap_dir},
+                       {"cameras", 2},
+                       {"images", 2 * model.views.size()},
+                       {"points", model.num_points()},
+                       {"observations", model.observations.size()}});
+    text += "wrote " + cmd.colmap_dir + "/{cameras,images,points3D}.txt  (COLMAP text model: " +
+            std::to_string(2 * model.views.size()) + " images of the original cameras, " +
+            std::to_string(model.num_points()) + " points, " +
+            std::to_string(model.observations.size()) + " observations)\n";
+  }
+  transaction.Commit();
+  for (nlohmann::json& o : outputs) {  // Sizes of the files now in place.
+    const std::string format = o.value("format", ""), path = o.value("path", "");
+    if (format == "ply" || format == "json") o["bytes"] = SizeOf(path);
+    if (format == "colmap") {
+      const std::filesystem::path dir(path);
+      o["bytes"] =
+          SizeOf(dir / "cameras.txt") + SizeOf(dir / "images.txt") + SizeOf(dir / "points3D.txt");
+    }
   }
   context.Print(text);
   context.EmitJson({{"model", cmd.model_path}, {"name", model.name}, {"outputs", outputs}});

@@ -1,8 +1,10 @@
 aerograsp_add_library(NAME aerograsp_io
   SRCS
+    atomic_file.cc
     calibration.cc
     calibration_readers.cc
     capture.cc
+    image_file.cc
     model.cc
     model_io.cc
     options.cc
@@ -23,3 +25,5 @@ aerograsp_add_test(NAME io_capture_test SRCS capture_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_model_io_test SRCS model_io_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_rectify_test SRCS rectify_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_output_guard_test SRCS output_guard_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_atomic_file_test SRCS atomic_file_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_image_file_test SRCS image_file_test.cc LINK aerograsp_io)

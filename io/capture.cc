@@ -14,6 +14,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "io/error.h"
+#include "io/image_file.h"
 #include "io/options.h"
 
 namespace aerograsp {
@@ -65,17 +66,7 @@ std::vector<fs::path> ListFiles(const fs::path& dir, bool (*keep)(const fs::path
 std::string SizeText(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 cv::Mat ReadImage(const fs::path& path) {
-  cv::Mat image;
-  try {
-    image = cv::imread(path.string(), cv::IMREAD_ANYCOLOR);
-  } catch (const cv::Exception& e) {
-    throw Error(path.string() + ": cannot decode the image (" + e.err + ")");
-  }
-  if (image.empty()) {
-    if (!fs::exists(path)) throw Error(path.string() + ": image is missing");
-    throw Error(path.string() + ": unreadable image (not a valid image file)");
-  }
-  return image;
+  return ReadImageFile(path.string(), cv::IMREAD_ANYCOLOR, "image");
 }
 
 void CheckImageSize(const cv::Mat& image, const CameraIntrinsics& camera, const std::string& what,
@@ -88,16 +79,7 @@ void CheckImageSize(const cv::Mat& image, const CameraIntrinsics& camera, const 
 
 // A mask file as CV_8UC1 (colour converted), checked against the size of its image.
 cv::Mat ReadMask(const fs::path& file, const cv::Size& image_size, const std::string& image_name) {
-  cv::Mat mask;
-  try {
-    mask = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception& e) {
-    throw Error(file.string() + ": cannot decode the mask (" + e.err + ")");
-  }
-  if (mask.empty()) {
-    if (!fs::exists(file)) throw Error(file.string() + ": mask is missing (was it removed?)");
-    throw Error(file.string() + ": unreadable mask (not a valid image file)");
-  }
+  const cv::Mat mask = ReadImageFile(file.string(), cv::IMREAD_GRAYSCALE, "mask");
   if (mask.size() != image_size) {
     throw Error(file.string() + ": mask is " + SizeText(mask.cols, mask.rows) + " but its image " +
                 image_name + " is " + SizeText(image_size.width, image_size.height));

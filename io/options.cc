@@ -9,8 +9,6 @@
 #include <fstream>
 #include <sstream>
 
-#include <unistd.h>
-
 #include "io/error.h"
 
 namespace aerograsp {
@@ -128,11 +126,15 @@ const OptionRegistry::Entry* OptionRegistry::Find(const std::string& name) const
 
 std::string OptionRegistry::ValueText(const Entry& e) {
   switch (e.kind) {
-    case Kind::kBool: return *static_cast<bool*>(e.target) ? "true" : "false";
-    case Kind::kInt: return std::to_string(*static_cast<int*>(e.target));
-    case Kind::kDouble: return FormatDouble(*static_cast<double*>(e.target));
+    case Kind::kBool:
+      return *static_cast<bool*>(e.target) ? "true" : "false";
+    case Kind::kInt:
+      return std::to_string(*static_cast<int*>(e.target));
+    case Kind::kDouble:
+      return FormatDouble(*static_cast<double*>(e.target));
     case Kind::kString:
-    case Kind::kChoice: return *static_cast<std::string*>(e.target);
+    case Kind::kChoice:
+      return *static_cast<std::string*>(e.target);
   }
   return {};
 }
@@ -179,7 +181,9 @@ void OptionRegistry::SetFromText(const Entry& e, const std::string& text) {
       *static_cast<std::string*>(e.target) = text;
       return;
     }
-    case Kind::kString: *static_cast<std::string*>(e.target) = text; return;
+    case Kind::kString:
+      *static_cast<std::string*>(e.target) = text;
+      return;
   }
 }
 
@@ -188,11 +192,19 @@ nlohmann::json OptionRegistry::ToJson() const {
   for (const Entry& e : entries_) {
     nlohmann::json& slot = e.group().empty() ? out[e.field()] : out[e.group()][e.field()];
     switch (e.kind) {
-      case Kind::kBool: slot = *static_cast<bool*>(e.target); break;
-      case Kind::kInt: slot = *static_cast<int*>(e.target); break;
-      case Kind::kDouble: slot = *static_cast<double*>(e.target); break;
+      case Kind::kBool:
+        slot = *static_cast<bool*>(e.target);
+        break;
+      case Kind::kInt:
+        slot = *static_cast<int*>(e.target);
+        break;
+      case Kind::kDouble:
+        slot = *static_cast<double*>(e.target);
+        break;
       case Kind::kString:
-      case Kind::kChoice: slot = *static_cast<std::string*>(e.target); break;
+      case Kind::kChoice:
+        slot = *static_cast<std::string*>(e.target);
+        break;
     }
   }
   return out;
@@ -259,25 +271,6 @@ void OptionRegistry::LoadFile(const std::string& path) const {
 
 void OptionRegistry::SaveFile(const std::string& path) const {
   WriteFileAtomic(path, ToJson().dump(2) + "\n");
-}
-
-void WriteFileAtomic(const std::string& path, const std::string& contents) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error(path + ": cannot write (cannot create " + tmp + ")");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      throw Error(path + ": write failed (disk full?)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw Error(path + ": cannot rename temporary file into place");
-  }
 }
 
 }  // namespace aerograsp

@@ -25,6 +25,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/atomic_file.h"
 #include "io/error.h"
 
 namespace aerograsp {
@@ -90,9 +91,5 @@ class OptionRegistry {
   Entry& AddEntry(Entry entry);
   std::vector<Entry> entries_;
 };
-
-// Writes `contents` to `path` atomically: a temporary file in the same folder, then a rename.
-// Throws Error naming the file on failure; never leaves a half-written `path` behind.
-void WriteFileAtomic(const std::string& path, const std::string& contents);
 
 }  // namespace aerograsp

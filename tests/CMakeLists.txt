@@ -19,3 +19,5 @@ add_test(NAME grasp_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/grasp_cli_
 add_test(NAME output_guard_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/output_guard_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(output_guard_cli_test PROPERTIES TIMEOUT 600)
 add_test(NAME options_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/options_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+add_test(NAME bad_input_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(bad_input_cli_test PROPERTIES TIMEOUT 600)

@@ -1,0 +1,29 @@
+// Reading image files of a capture, refusing damaged ones.
+//
+// OpenCV's decoders accept a JPEG cut short (libjpeg prints "Premature end of JPEG file" and fills
+// the rest with grey) and PNG readers vary. A capture copied while it was still being written, or
+// a card pulled out mid-recording, gives exactly such files; used silently they become half-grey
+// frames that sink a build with a misleading "needs more texture". Before decoding, the file's
+// structure is checked:
+// - JPEG: the marker segments are walked (so thumbnails inside EXIF are skipped) through every
+//   scan to the end-of-image marker; a file that ends before it is truncated;
+// - PNG: the chunks are walked by their lengths to IEND;
+// other formats are left to their decoders.
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace aerograsp {
+
+// "" when the bytes hold a complete JPEG or PNG (or another format, not checked), else what is
+// wrong ("truncated JPEG: the file ends before its end-of-image marker").
+std::string ImageFileDamage(const std::string& bytes);
+
+// Reads and decodes `path` with cv::imdecode `flags`. Throws Error naming the file when it is
+// missing, unreadable, damaged (ImageFileDamage) or not an image; `what` ("image", "mask") names
+// the kind of file in messages.
+cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& what = "image");
+
+}  // namespace aerograsp
