@@ -8,6 +8,9 @@
 #include <iomanip>
 #include <limits>
 #include <map>
+#include <optional>
+#include <set>
+#include <vector>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -516,7 +519,8 @@ Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::strin
 }
 
 // ---------------------------------------------------------------------------------------------
-// CBOR parsing with a nesting limit (nlohmann's binary reader recurses per nesting level).
+// CBOR parsing with a nesting limit (nlohmann's binary reader recurses per nesting level) and no
+// duplicate keys in a map (the DOM would keep the last one silently).
 
 class DepthLimitedSax {
  public:
@@ -530,10 +534,20 @@ class DepthLimitedSax {
   }
   bool string(json::string_t& v) { return dom_.string(v); }
   bool binary(json::binary_t& v) { return dom_.binary(v); }
-  bool start_object(std::size_t n) { return Enter() && dom_.start_object(n); }
-  bool key(json::string_t& v) { return dom_.key(v); }
+  bool start_object(std::size_t n) {
+    keys_.emplace_back();
+    return Enter() && dom_.start_object(n);
+  }
+  bool key(json::string_t& v) {
+    if (!keys_.back().insert(v).second) {
+      duplicate_key_ = v;
+      return false;
+    }
+    return dom_.key(v);
+  }
   bool end_object() {
     --depth_;
+    keys_.pop_back();
     return dom_.end_object();
   }
   bool start_array(std::size_t n) { return Enter() && dom_.start_array(n); }
@@ -546,6 +560,7 @@ class DepthLimitedSax {
     return dom_.parse_error(position, token, ex);
   }
   bool too_deep() const { return too_deep_; }
+  const std::optional<std::string>& duplicate_key() const { return duplicate_key_; }
 
  private:
   bool Enter() {
@@ -555,6 +570,8 @@ class DepthLimitedSax {
   nlohmann::detail::json_sax_dom_parser<json> dom_;
   int depth_ = 0;
   bool too_deep_ = false;
+  std::vector<std::set<std::string>> keys_;  // Keys seen in each open map.
+  std::optional<std::string> duplicate_key_;
 };
 
 struct Header {
@@ -701,6 +718,10 @@ Model DecodeModel(const std::string& bytes, const std::string& source) {
   if (sax.too_deep()) {
     throw Error(source + ": malformed payload: nested deeper than " +
                 std::to_string(kMaxCborDepth) + " levels");
+  }
+  if (sax.duplicate_key()) {
+    throw Error(source + ": malformed payload: a map holds the key \"" +
+                ForMessage(*sax.duplicate_key()) + "\" twice");
   }
   if (!ok) throw Error(source + ": malformed CBOR payload");
   if (!root.is_object()) throw Error(source + ": payload is not a CBOR map");

@@ -640,6 +640,22 @@ TEST(ModelHardening, AHugeNameIsRefusedAtOnce) {
   EXPECT_NO_THROW(model.Validate());
 }
 
+TEST(ModelHardening, ADuplicateMapKeyIsRefused) {
+  // CBOR allows a key twice in a map; a DOM would keep one silently. Add "name" a second time.
+  std::vector<uint8_t> cbor = json::to_cbor(GoodPayload());
+  ASSERT_GE(cbor[0], 0xA0);
+  ASSERT_LT(cbor[0], 0xB7);  // A map of fewer than 23 entries: the count is in the first byte.
+  ++cbor[0];
+  for (const uint8_t b : json::to_cbor(json("name"))) cbor.push_back(b);
+  for (const uint8_t b : json::to_cbor(json("second"))) cbor.push_back(b);
+  try {
+    DecodeModel(Seal(cbor), "m.agm");
+    ADD_FAILURE() << "a duplicate key was accepted";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "m.agm: malformed payload: a map holds the key \"name\" twice");
+  }
+}
+
 TEST(ModelHardening, CountsAreBoundedByThePayloadSize) {
   json p = GoodPayload();
   p["points"]["count"] = 1000000000;
