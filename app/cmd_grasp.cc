@@ -10,6 +10,7 @@
 #include "io/model_io.h"
 #include "io/output_guard.h"
 #include "io/text.h"
+#include "io/units.h"
 #include "modeling/grasp/grasp.h"
 
 namespace aerograsp {
@@ -83,7 +84,7 @@ std::string GraspLine(const Grasp& g) {
 struct SuggestCommand {
   std::string model_path;
   std::string output;
-  double gripper_width = 0;
+  std::string gripper_width;
   double friction = 0;
   int top = 0;
   bool write = false;
@@ -165,7 +166,9 @@ void RegisterSuggest(CLI::App* grasp, RunFunction* run) {
       "suggest", "Suggest antipodal grasps for a parallel gripper, ranked by score");
   sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required()->type_name("FILE");
   sub->add_option("--gripper-width", cmd->gripper_width,
-                  "Largest gripper opening, m (shortcut for --gripper.max_opening_m)");
+                  "Largest gripper opening: metres or with a unit, 120mm (shortcut for "
+                  "--gripper.max_opening_m)")
+      ->type_name("LENGTH");
   sub->add_option("--friction", cmd->friction,
                   "Friction coefficient mu (shortcut for --grasp.friction)");
   sub->add_option("--top", cmd->top, "Number of suggestions (shortcut for --grasp.top)");
@@ -191,7 +194,9 @@ void RegisterSuggest(CLI::App* grasp, RunFunction* run) {
     cmd->cli->AddPaths(&guard);
     guard.Check();
     cmd->cli->Apply();
-    if (sub->count("--gripper-width")) cmd->options.gripper.max_opening_m = cmd->gripper_width;
+    if (sub->count("--gripper-width")) {  // The registry's parsing and range, units allowed.
+      OptionRegistry::SetFromText(*cmd->registry.Find("gripper.max_opening_m"), cmd->gripper_width);
+    }
     if (sub->count("--friction")) cmd->options.friction = cmd->friction;
     if (sub->count("--top")) cmd->options.top = cmd->top;
     if (!cmd->camera_from_object_text.empty()) {
@@ -218,35 +223,92 @@ struct AddCommand {
   std::string output;
   std::string name;
   std::string position, approach, closing;
-  double width = 0.08;
-  double approach_distance = 0.1;
+  std::string width = "0.08";
+  std::string approach_distance = "0.1";
+  GripperOptions gripper;
+  OptionRegistry registry;
+  std::unique_ptr<CliOptions> cli;
 };
+
+// Refuses a grasp the object and the gripper cannot have: a centre outside the model's bounding
+// box grown by 20 mm plus 10 % of its largest side, an opening wider than the gripper's.
+void CheckGraspFits(const Model& model, const Grasp& g, const GripperOptions& gripper,
+                    const std::string& model_path) {
+  if (g.opening_width_m > gripper.max_opening_m) {
+    throw UsageError("--width: an opening of " + FormatMm(g.opening_width_m) +
+                     " is wider than the gripper's " + FormatMm(gripper.max_opening_m) +
+                     " (--gripper.max_opening_m)");
+  }
+  if (model.num_points() == 0) return;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const Eigen::Vector3f& p : model.points_in_object) {
+    lo = lo.cwiseMin(p.cast<double>());
+    hi = hi.cwiseMax(p.cast<double>());
+  }
+  const double margin = 0.02 + 0.1 * (hi - lo).maxCoeff();
+  const Eigen::Vector3d& p = g.position_in_object;
+  const Eigen::Vector3d outside = (lo - p).cwiseMax(p - hi).cwiseMax(Eigen::Vector3d::Zero());
+  if ((outside.array() > margin).any()) {
+    char box[256];
+    std::snprintf(box, sizeof(box), "x %.1f..%.1f, y %.1f..%.1f, z %.1f..%.1f mm", 1000 * lo.x(),
+                  1000 * hi.x(), 1000 * lo.y(), 1000 * hi.y(), 1000 * lo.z(), 1000 * hi.z());
+    throw UsageError("--position: " + Vec(p, 1000, 1) + " mm lies " + FormatMm(outside.norm()) +
+                     " outside the bounding box of " + model_path + " (" + box + ", margin " +
+                     FormatMm(margin) +
+                     "); lengths are in metres unless a unit is given, e.g. 0,0,75mm");
+  }
+}
 
 void RegisterAdd(CLI::App* grasp, RunFunction* run) {
   auto cmd = std::make_shared<AddCommand>();
+  cmd->gripper.Register(&cmd->registry);
   CLI::App* sub = grasp->add_subcommand("add", "Add a grasp to a model (atomic save)");
   sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required()->type_name("FILE");
   sub->add_option("--name", cmd->name, "Grasp name (unique in the model)")->required();
   sub->add_option("--position", cmd->position,
-                  "Centre between the fingertips x,y,z, m (object frame)")
-      ->required();
-  sub->add_option("--approach", cmd->approach, "Approach axis ax,ay,az (normalised)")->required();
+                  "Centre between the fingertips x,y,z in the object frame: metres or with a "
+                  "unit (0,0,75mm); within the model's bounding box plus a margin")
+      ->required()
+      ->type_name("X,Y,Z");
+  sub->add_option("--approach", cmd->approach, "Approach axis ax,ay,az (normalised)")
+      ->required()
+      ->type_name("AX,AY,AZ");
   sub->add_option("--closing", cmd->closing,
                   "Closing axis cx,cy,cz (normalised; within 2 deg of orthogonal to the approach)")
-      ->required();
-  sub->add_option("--width", cmd->width, "Gripper opening, m")->capture_default_str();
-  sub->add_option("--approach-distance", cmd->approach_distance, "Pre-grasp stand-off, m")
-      ->capture_default_str();
-  sub->add_option("-o,--output", cmd->output, "Save to this file instead of MODEL");
+      ->required()
+      ->type_name("CX,CY,CZ");
+  sub->add_option("--width", cmd->width,
+                  "Gripper opening: metres or with a unit (80mm); at most --gripper.max_opening_m")
+      ->capture_default_str()
+      ->type_name("LENGTH");
+  sub->add_option("--approach-distance", cmd->approach_distance,
+                  "Pre-grasp stand-off: metres or with a unit (100mm)")
+      ->capture_default_str()
+      ->type_name("LENGTH");
+  sub->add_option("-o,--output", cmd->output, "Save to this file instead of MODEL")
+      ->type_name("FILE");
   sub->fallthrough();
+  cmd->cli = std::make_unique<CliOptions>(sub, &cmd->registry);
   sub->callback([cmd, run] {
+    cmd->cli->Apply();
     CheckGraspName(cmd->name);
-    const Eigen::Vector3d p = ParseNumbers(cmd->position, "--position", 3);
+    const std::vector<double> pv = ParseLengthsM(cmd->position, "--position", {3});
+    const Eigen::Vector3d p(pv[0], pv[1], pv[2]);
     const Eigen::Vector3d a = ParseNumbers(cmd->approach, "--approach", 3);
     const Eigen::Vector3d c = ParseNumbers(cmd->closing, "--closing", 3);
-    *run = [cmd, p, a, c](CommandContext& context) {
+    const double width = ParseLengthM(cmd->width, "--width");
+    const double approach_distance = ParseLengthM(cmd->approach_distance, "--approach-distance");
+    if (!(width > 0)) throw UsageError("--width: the opening must be more than 0 m");
+    if (!(approach_distance >= 0 && approach_distance <= 2)) {
+      throw UsageError("--approach-distance: " + FormatMm(approach_distance) +
+                       " is outside 0..2000 mm");
+    }
+    std::string error;
+    if (!cmd->gripper.Check(&error)) throw UsageError(error);
+    *run = [cmd, p, a, c, width, approach_distance](CommandContext& context) {
       Model model = ReadModel(cmd->model_path);
-      const Grasp g = MakeGrasp(cmd->name, p, a, c, cmd->width, cmd->approach_distance);
+      const Grasp g = MakeGrasp(cmd->name, p, a, c, width, approach_distance);
+      CheckGraspFits(model, g, cmd->gripper, cmd->model_path);
       AddGrasp(&model, g);
       const std::string out = cmd->output.empty() ? cmd->model_path : cmd->output;
       WriteModel(model, out);

@@ -12,6 +12,7 @@ aerograsp_add_library(NAME aerograsp_io
     progress.cc
     rectify.cc
     text.cc
+    units.cc
   PUBLIC_LINK
     ${OpenCV_LIBS}
     Eigen3::Eigen

@@ -10,8 +10,8 @@
 #include <map>
 #include <optional>
 #include <set>
-#include <vector>
 #include <sstream>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "io/error.h"
+#include "io/units.h"
 
 namespace aerograsp {
 namespace {
@@ -24,8 +25,11 @@ std::string FormatDouble(double v) {
 void CheckRange(const OptionRegistry::Entry& e, double v) {
   if (!(v >= e.min && v <= e.max)) {
     std::ostringstream s;
-    s << "option " << e.name << ": value " << FormatDouble(v) << " is outside ["
-      << FormatDouble(e.min) << ", " << FormatDouble(e.max) << "]";
+    const bool length = e.kind == OptionRegistry::Kind::kDouble && IsLengthName(e.name);
+    const char* unit = length ? " m" : "";
+    s << "option " << e.name << ": value " << FormatDouble(v) << unit << " is outside ["
+      << FormatDouble(e.min) << ", " << FormatDouble(e.max) << "]" << unit;
+    if (length) s << " (lengths are in metres unless a unit is given, e.g. 120mm)";
     throw UsageError(s.str());
   }
 }
@@ -156,6 +160,12 @@ void OptionRegistry::SetFromText(const Entry& e, const std::string& text) {
       SetInt(e, text);
       return;
     case Kind::kDouble: {
+      if (IsLengthName(e.name)) {
+        const double v = ParseLengthM(text, "option " + e.name);
+        CheckRange(e, v);
+        *static_cast<double*>(e.target) = v;
+        return;
+      }
       size_t used = 0;
       double v = 0;
       try {
@@ -238,6 +248,10 @@ void OptionRegistry::FromJson(const nlohmann::json& config, const std::string& s
                                                    : std::to_string(v.get<long long>()));
             break;
           case Kind::kDouble:
+            if (v.is_string() && IsLengthName(e->name)) {  // "120mm"
+              SetFromText(*e, v.get<std::string>());
+              break;
+            }
             if (!v.is_number()) throw Error("expected a number");
             SetFromText(*e, FormatDouble(v.get<double>()));
             break;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "io/error.h"
+#include "io/units.h"
 
 namespace aerograsp {
 namespace {
@@ -151,6 +152,54 @@ TEST(OptionRegistry, FileRoundTripIsAtomic) {
   std::ofstream(path) << "{ broken";
   EXPECT_THROW(re.LoadFile(path), Error);
   std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace aerograsp
+
+namespace aerograsp {
+namespace {
+
+TEST(Units, LengthsAreMetresUnlessTheyCarryAUnit) {
+  EXPECT_DOUBLE_EQ(ParseLengthM("0.12", "x"), 0.12);
+  EXPECT_DOUBLE_EQ(ParseLengthM("120mm", "x"), 0.12);
+  EXPECT_DOUBLE_EQ(ParseLengthM(" 12 cm ", "x"), 0.12);
+  EXPECT_DOUBLE_EQ(ParseLengthM("0.12m", "x"), 0.12);
+  EXPECT_DOUBLE_EQ(ParseLengthM("-3e-2 m", "x"), -0.03);
+  for (const char* bad : {"", "mm", "12 inches", "1e999", "nan", "12mmm", "1,2"}) {
+    EXPECT_THROW(ParseLengthM(bad, "--width"), UsageError) << bad;
+  }
+  const std::vector<double> p = ParseLengthsM("0, 10cm, 75mm", "--position", {3});
+  EXPECT_DOUBLE_EQ(p[0], 0);
+  EXPECT_DOUBLE_EQ(p[1], 0.1);
+  EXPECT_DOUBLE_EQ(p[2], 0.075);
+  const std::vector<double> q = ParseLengthsM("10,20,75mm", "--position", {3});  // Last unit.
+  EXPECT_DOUBLE_EQ(q[0], 0.01);
+  EXPECT_THROW(ParseLengthsM("1,2", "--position", {3}), UsageError);
+  EXPECT_THROW(ParseLengthsM("1,2,", "--position", {3}), UsageError);
+  EXPECT_EQ(FormatMm(0.1205), "120.5 mm");
+}
+
+TEST(Units, LengthOptionsTakeUnitsOnTheCommandLineAndInConfigs) {
+  double width_m = 0.1, gain = 1;
+  OptionRegistry r;
+  r.Add("gripper.max_opening_m", &width_m, "Opening, m").Range(0.005, 1);
+  r.Add("gripper.gain", &gain, "A number").Range(0, 10);
+  OptionRegistry::SetFromText(*r.Find("gripper.max_opening_m"), "120mm");
+  EXPECT_DOUBLE_EQ(width_m, 0.12);
+  try {
+    OptionRegistry::SetFromText(*r.Find("gripper.max_opening_m"), "120");
+    ADD_FAILURE() << "120 m accepted";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(),
+                 "option gripper.max_opening_m: value 120 m is outside [0.005, 1] m (lengths are "
+                 "in metres unless a unit is given, e.g. 120mm)");
+  }
+  EXPECT_THROW(OptionRegistry::SetFromText(*r.Find("gripper.gain"), "3mm"), UsageError);
+  r.FromJson(nlohmann::json::parse(R"({"gripper": {"max_opening_m": "90mm"}})"), "c.json");
+  EXPECT_DOUBLE_EQ(width_m, 0.09);
+  r.FromJson(nlohmann::json::parse(R"({"gripper": {"max_opening_m": 0.08}})"), "c.json");
+  EXPECT_DOUBLE_EQ(width_m, 0.08);
 }
 
 }  // namespace

@@ -37,11 +37,38 @@ expect_rc 1 "$BIN" grasp add "$TMP/no_such.agm" --name a --position 0,0,0 --appr
 expect_rc 2 "$BIN" grasp add "$M" --name a --position 0,abc,0 --approach 0,0,-1 --closing 1,0,0
 expect_err "--position"; expect_err "abc"; unchanged
 expect_rc 2 "$BIN" grasp add "$M" --name a --position 0,0 --approach 0,0,-1 --closing 1,0,0
-expect_err "expected 3 comma-separated numbers"; unchanged
+expect_err "expected 3 comma-separated values"; unchanged
 expect_rc 1 "$BIN" grasp add "$M" --name a --position 0,0,0 --approach 0,0,-1 --closing 1,0,1
 expect_err "grasp 'a'"; expect_err "orthogonal"; unchanged
-expect_rc 1 "$BIN" grasp add "$M" --name a --position 0,0,0 --approach 0,0,-1 --closing 1,0,0 \
-  --width -0.01; expect_err "opening width"; unchanged
+expect_rc 2 "$BIN" grasp add "$M" --name a --position 0,0,0 --approach 0,0,-1 --closing 1,0,0 \
+  --width -0.01; expect_err "--width: the opening must be more than 0 m"; unchanged
+# One unit convention: lengths are metres unless they carry a unit; values the object or the
+# gripper cannot have are refused (a grasp 75 m away, a 120 m gripper, an opening over the
+# gripper's), each naming the option and the unit.
+expect_rc 2 "$BIN" grasp add "$M" --name far --position 0,0,75 --approach 0,0,-1 --closing 1,0,0
+expect_err "--position: (0.0, 0.0, 75000.0) mm lies"; expect_err "outside the bounding box of $M"
+expect_err "lengths are in metres unless a unit is given, e.g. 0,0,75mm"; unchanged
+expect_rc 2 "$BIN" grasp add "$M" --name wide --position 0,0,70mm --approach 0,0,-1 \
+  --closing 1,0,0 --width 200mm
+expect_err "--width: an opening of 200.0 mm is wider than the gripper's 120.0 mm"; unchanged
+expect_rc 2 "$BIN" grasp add "$M" --name bad --position 0,0,7furlongs --approach 0,0,-1 \
+  --closing 1,0,0; expect_err "--position: cannot read '7furlongs'"; unchanged
+expect_rc 2 "$BIN" grasp suggest "$M" --gripper-width 120
+expect_err "option gripper.max_opening_m: value 120 m is outside [0.005, 1] m (lengths are in metres unless a unit is given, e.g. 120mm)"
+expect_rc 2 "$BIN" grasp suggest "$M" --gripper.max_opening_m 120
+expect_err "value 120 m is outside"
+cp "$M" "$TMP/units.agm"
+expect_rc 0 "$BIN" grasp add "$TMP/units.agm" --name mm --position 0,0,70mm --approach 0,0,-1 \
+  --closing 1,0,0 --width 11cm --approach-distance 100mm --gripper.max_opening_m 150mm
+"$BIN" --json grasp list "$TMP/units.agm" >"$TMP/units.json"
+python3 - "$TMP/units.json" <<'PY'
+import json, sys
+g = [x for x in json.load(open(sys.argv[1]))["grasps"] if x["name"] == "mm"][0]
+assert max(abs(a - b) for a, b in zip(g["position_m"], [0, 0, 0.07])) < 1e-12, g
+assert abs(g["opening_width_m"] - 0.11) < 1e-12 and abs(g["approach_distance_m"] - 0.1) < 1e-12, g
+PY
+expect_rc 0 "$BIN" grasp suggest "$M" --gripper-width 120mm --top 2
+grep -qF "gripper 120.0 mm" "$TMP/out" || fail "the suggestion does not use the 120 mm gripper: $(cat "$TMP/out")"
 expect_rc 1 "$BIN" grasp add "$M" --name top --position 0,0,0 --approach 0,0,-1 --closing 1,0,0
 expect_err "'top'"; unchanged
 # Names the model cannot hold (invalid UTF-8, terminal control characters) are refused before

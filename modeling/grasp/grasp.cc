@@ -120,7 +120,7 @@ bool GripperOptions::Check(std::string* error) const {
 
 void GripperOptions::Register(OptionRegistry* r) {
   r->Add("gripper.max_opening_m", &max_opening_m, "Largest opening between the fingers, m")
-      .Range(0.001, 2);
+      .Range(0.005, 1);
   r->Add("gripper.finger_length_m", &finger_length_m, "Finger length along the approach axis, m")
       .Range(0.001, 1);
   r->Add("gripper.finger_width_m", &finger_width_m, "Finger extent across the closing plane, m")
