@@ -22,7 +22,7 @@ void RegisterBenchBuildCommand(CLI::App& bench, RunFunction* run) {
   };
   auto c = std::make_shared<Bench>();
   CLI::App* sub = bench.add_subcommand("build", "Time per modeling stage (Markdown table)");
-  sub->add_option("captures", c->captures, "Capture folders")->required();
+  sub->add_option("CAPTURE...", c->captures, "Capture folders")->required()->type_name("PATH");
   sub->add_option("--types", c->types, "Comma-separated feature types to compare");
   c->options.Register(&c->registry);
   c->cli = std::make_unique<CliOptions>(sub, &c->registry);

@@ -166,9 +166,9 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
     << serial_floor_ms / floor_ms << std::setprecision(1) << " | |\n";
   t << "| floor (features only, both full images at once) | | " << floor_ms << " | | | | "
     << floor_ms << " | " << 1000.0 / floor_ms << " | | 1.0 | " << floor_cpu_ms << " |\n";
-  nlohmann::json json = {{"feature_type", fo.type}, {"width", rect.width},
-                         {"height", rect.height},   {"frames", frames.size()},
-                         {"floor_ms", floor_ms},    {"serial_floor_ms", serial_floor_ms},
+  nlohmann::json json = {{"feature_type", fo.type},        {"width", rect.width},
+                         {"height", rect.height},          {"frames", frames.size()},
+                         {"floor_ms", floor_ms},           {"serial_floor_ms", serial_floor_ms},
                          {"rows", nlohmann::json::array()}};
   for (const Row& r : rows) {
     t << "| " << r.mode << " | " << r.rectify << " | " << r.features << " | " << r.stereo << " | "
@@ -197,7 +197,10 @@ void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run) {
   auto state = std::make_shared<BenchDetectState>();
   CLI::App* cmd = bench.add_subcommand(
       "detect", "Detector speed per stage, whole frame and moving window, against the floor");
-  cmd->add_option("inputs", state->inputs, "MODEL.agm... CAPTURE")->required()->expected(2, -1);
+  cmd->add_option("MODEL...CAPTURE", state->inputs, "One or more models (.agm), then the capture")
+      ->required()
+      ->expected(2, -1)
+      ->type_name("PATH");
   cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--repeats", state->repeats, "Passes over the frames")

@@ -355,7 +355,7 @@ void RegisterBenchFeaturesCommand(CLI::App& bench, RunFunction* run) {
       "features",
       "Paper Table 1: feature + stereo-filter time per detector x descriptor and image size "
       "(features.type is ignored: every pair is measured)");
-  cmd->add_option("capture", state->capture_path, "CAPTURE folder")->required();
+  cmd->add_option("CAPTURE", state->capture_path, "Capture folder")->required()->type_name("PATH");
   cmd->add_option("--sizes", state->sizes, "Image sizes WIDTHxHEIGHT, comma-separated")
       ->capture_default_str();
   cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")

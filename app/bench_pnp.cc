@@ -141,8 +141,8 @@ void RegisterBenchPnpCommand(CLI::App& bench, RunFunction* run) {
   auto state = std::make_shared<BenchPnpState>();
   CLI::App* cmd = bench.add_subcommand(
       "pnp", "The paper's Table 2: PnP time and pose error by reprojection error and confidence");
-  cmd->add_option("model", state->model, "MODEL.agm")->required();
-  cmd->add_option("capture", state->capture, "CAPTURE (with gt.json for the pose error)")
+  cmd->add_option("MODEL", state->model, "Model file (.agm)")->required()->type_name("FILE");
+  cmd->add_option("CAPTURE", state->capture, "Capture folder (with gt.json for the pose error)")
       ->required();
   cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")
       ->check(CLI::NonNegativeNumber);

@@ -22,40 +22,42 @@ std::string QualityText(const nlohmann::json& quality) {
 std::string FormatBuildSummary(const nlohmann::json& s) {
   char buf[4096];
   std::string out;
-  std::snprintf(buf, sizeof(buf),
-                "frames          %.0f used of %.0f, %.0f registered\n"
-                "features/frame  %.0f left, %.0f right; stable stereo %.0f per frame (%.0f total)\n"
-                "pairs           %.0f verified of %.0f tried (%.0f sequential, %.0f loop closure)\n"
-                "tracks          %.0f kept (k = %.0f; %.0f shorter, %.0f inconsistent)\n"
-                "bundle (%s)  rms %.3f px -> %.3f px, %.0f iterations, %.0f outlier obs removed\n",
-                Num(s, "frames_used"), Num(s, "frames_total"), Num(s, "frames_registered"),
-                Num(s, "features_per_frame", "left"), Num(s, "features_per_frame", "right"),
-                Num(s, "stable_features", "per_frame"), Num(s, "stable_features", "total"),
-                Num(s, "pairs", "verified"), Num(s, "pairs", "tried"), Num(s, "pairs", "sequential"),
-                Num(s, "pairs", "loop"), Num(s, "tracks", "kept"), Num(s, "tracks", "k"),
-                Num(s, "tracks", "shorter_than_k"), Num(s, "tracks", "inconsistent"),
-                (s.contains("backend") && s["backend"].value("name", "") == "colmap"
-                     ? std::string("colmap")
-                     : s.value("bundle_adjustment", nlohmann::json::object()).value("mode", ""))
-                    .c_str(),
-                Num(s, "bundle_adjustment", "rms_before_px"), Num(s, "bundle_adjustment", "rms_after_px"),
-                Num(s, "bundle_adjustment", "iterations"),
-                Num(s, "bundle_adjustment", "removed_observations"));
+  std::snprintf(
+      buf, sizeof(buf),
+      "frames          %.0f used of %.0f, %.0f registered\n"
+      "features/frame  %.0f left, %.0f right; stable stereo %.0f per frame (%.0f total)\n"
+      "pairs           %.0f verified of %.0f tried (%.0f sequential, %.0f loop closure)\n"
+      "tracks          %.0f kept (k = %.0f; %.0f shorter, %.0f inconsistent)\n"
+      "bundle (%s)  rms %.3f px -> %.3f px, %.0f iterations, %.0f outlier obs removed\n",
+      Num(s, "frames_used"), Num(s, "frames_total"), Num(s, "frames_registered"),
+      Num(s, "features_per_frame", "left"), Num(s, "features_per_frame", "right"),
+      Num(s, "stable_features", "per_frame"), Num(s, "stable_features", "total"),
+      Num(s, "pairs", "verified"), Num(s, "pairs", "tried"), Num(s, "pairs", "sequential"),
+      Num(s, "pairs", "loop"), Num(s, "tracks", "kept"), Num(s, "tracks", "k"),
+      Num(s, "tracks", "shorter_than_k"), Num(s, "tracks", "inconsistent"),
+      (s.contains("backend") && s["backend"].value("name", "") == "colmap"
+           ? std::string("colmap")
+           : s.value("bundle_adjustment", nlohmann::json::object()).value("mode", ""))
+          .c_str(),
+      Num(s, "bundle_adjustment", "rms_before_px"), Num(s, "bundle_adjustment", "rms_after_px"),
+      Num(s, "bundle_adjustment", "iterations"),
+      Num(s, "bundle_adjustment", "removed_observations"));
   out += buf;
   const auto& scale = s.value("scale", nlohmann::json::object());
-  std::snprintf(buf, sizeof(buf),
-                "scale           stereo rig %s, SVD fit %.5f (frame %s, score %.2f mm)\n"
-                "segmentation    %.0f of %.0f points kept (up from %s)\n"
-                "model           %.0f points, %.0f descriptors, bbox %.1f x %.1f x %.1f mm\n",
-                scale.contains("stereo_rig") && scale["stereo_rig"].is_number() ? "1 (metric)" : "n/a",
-                Num(s, "scale", "svd_fit"), scale.value("svd_fit_frame", "").c_str(),
-                Num(s, "scale", "svd_fit_score_mm"), Num(s, "segmentation", "points_kept"),
-                Num(s, "segmentation", "points_before"),
-                s.value("segmentation", nlohmann::json::object()).value("up_from", "").c_str(),
-                Num(s, "points"), Num(s, "descriptors"),
-                s.contains("bbox_mm") ? s["bbox_mm"][0].get<double>() : 0.0,
-                s.contains("bbox_mm") ? s["bbox_mm"][1].get<double>() : 0.0,
-                s.contains("bbox_mm") ? s["bbox_mm"][2].get<double>() : 0.0);
+  std::snprintf(
+      buf, sizeof(buf),
+      "scale           stereo rig %s, SVD fit %.5f (frame %s, score %.2f mm)\n"
+      "segmentation    %.0f of %.0f points kept (up from %s)\n"
+      "model           %.0f points, %.0f descriptors, bbox %.1f x %.1f x %.1f mm\n",
+      scale.contains("stereo_rig") && scale["stereo_rig"].is_number() ? "1 (metric)" : "n/a",
+      Num(s, "scale", "svd_fit"), scale.value("svd_fit_frame", "").c_str(),
+      Num(s, "scale", "svd_fit_score_mm"), Num(s, "segmentation", "points_kept"),
+      Num(s, "segmentation", "points_before"),
+      s.value("segmentation", nlohmann::json::object()).value("up_from", "").c_str(),
+      Num(s, "points"), Num(s, "descriptors"),
+      s.contains("bbox_mm") ? s["bbox_mm"][0].get<double>() : 0.0,
+      s.contains("bbox_mm") ? s["bbox_mm"][1].get<double>() : 0.0,
+      s.contains("bbox_mm") ? s["bbox_mm"][2].get<double>() : 0.0);
   out += buf;
   if (s.contains("scene") && s["scene"].is_object()) {
     std::snprintf(buf, sizeof(buf), "scene           %s (%s; %.0f %% of the features static)\n",

@@ -108,7 +108,7 @@ std::vector<std::string> BatchModelPaths(const std::vector<std::string>& capture
 void RegisterBuildCommand(CLI::App& app, RunFunction* run) {
   auto c = std::make_shared<BuildCommand>();
   CLI::App* sub = app.add_subcommand("build", "Build a metric feature model from a stereo capture");
-  sub->add_option("capture", c->capture, "Capture folder")->required();
+  sub->add_option("CAPTURE", c->capture, "Capture folder or video")->required()->type_name("PATH");
   sub->add_option("-o,--output", c->output, "Model file to write (.agm)")->required();
   AddShortcuts(sub, c.get());
   sub->add_option("--from-colmap", c->from_colmap,
@@ -156,7 +156,7 @@ void RegisterBatchCommand(CLI::App& app, RunFunction* run) {
   auto c = std::make_shared<Batch>();
   CLI::App* sub =
       app.add_subcommand("batch", "Build one model per capture; keeps going when a capture fails");
-  sub->add_option("captures", c->captures, "Capture folders")->required();
+  sub->add_option("CAPTURE...", c->captures, "Capture folders")->required()->type_name("PATH");
   sub->add_option("-o,--output-dir", c->output_dir, "Folder for the models (NAME.agm)")->required();
   sub->add_option("-j,--jobs", c->jobs, "Captures built at once")->check(CLI::Range(1, 64));
   AddShortcuts(sub, &c->build);

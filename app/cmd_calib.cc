@@ -96,10 +96,7 @@ int RunCalib(const CalibCommand& cmd, CommandContext& context) {
         {"t_m", {c.right_from_left_t[0], c.right_from_left_t[1], c.right_from_left_t[2]}},
         {"rotation_deg", rotation_deg}}},
       {"rectified",
-       {{"f", rect.f},
-        {"cx", rect.cx},
-        {"cy", rect.cy},
-        {"baseline_m", rect.baseline_m}}},
+       {{"f", rect.f}, {"cx", rect.cx}, {"cy", rect.cy}, {"baseline_m", rect.baseline_m}}},
       {"rectification_check",
        {{"feature", "sift"},
         {"pairs", check.num_pairs},
@@ -122,7 +119,8 @@ void RegisterCalibCommand(CLI::App& app, RunFunction* run) {
       "calib", "Show a capture's layout, calibration and baseline, and check its rectification");
   sub->add_option("CAPTURE", cmd->capture_path,
                   "Capture folder (left/+right/, frames/, EuRoC mav0, ...) or side-by-side video")
-      ->required();
+      ->required()
+      ->type_name("PATH");
   sub->fallthrough();  // Global flags (--json, --quiet) may follow the capture path.
   cmd->cli = std::make_unique<CliOptions>(sub, &cmd->registry);
   sub->callback([cmd, run] {

@@ -294,6 +294,7 @@ int RunDetect(DetectState& s, CommandContext& context) {
     }
   } catch (...) {
     sink.Commit();  // The lines decided so far are kept, whatever ended the run.
+    if (!s.output.empty()) context.kept_output = "the lines decided so far in " + s.output;
     throw;
   }
   sink.Commit();
@@ -354,15 +355,18 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
       "detect",
       "Find modelled objects in a stereo capture: pose per frame and model, grasps in the camera "
       "and arm frames (JSON lines)");
-  cmd->add_option("inputs", state->inputs, "MODEL.agm... CAPTURE")->required()->expected(2, -1);
+  cmd->add_option("MODEL...CAPTURE", state->inputs, "One or more models (.agm), then the capture")
+      ->required()
+      ->expected(2, -1)
+      ->type_name("PATH");
   cmd->add_option("-o,--output", state->output,
                   "Write the JSON lines to FILE.jsonl (default: print them on stdout)");
   cmd->add_option("--annotate", state->annotate,
                   "Write each frame, annotated as the paper's Figure 6, to DIR");
   cmd->add_option("--ground-truth", state->ground_truth,
                   "Score against a rendered capture's gt.json: detection rate, pose errors");
-  cmd->add_flag("--no-window", state->no_window,
-                "Search the whole frame every time (no moving window)");
+  cmd->add_flag("--no-search-window", state->no_window,
+                "Search the whole frame every time (no moving search window, Algorithm 2)");
   cmd->add_flag("--stop-on-bad-frame", state->stop_on_bad_frame,
                 "Stop at the first frame that cannot be read (default: report it as a result line "
                 "with its error and go on; the exit code is 1 either way)");

@@ -37,7 +37,7 @@ void RegisterSynthCommand(CLI::App& app, RunFunction* run) {
   auto state = std::make_shared<SynthCommandState>();
   CLI::App* cmd = app.add_subcommand(
       "synth", "Render a stereo test capture of a textured object with ground truth (gt.json)");
-  cmd->add_option("OUT", state->out, "Output capture folder")->required();
+  cmd->add_option("OUT", state->out, "Output capture folder")->required()->type_name("DIR");
   cmd->add_option("--kind", state->options.kind,
                   "model (orbit, plain table) | random | approach | turntable (fixed rig, the "
                   "object turns on a disc in a textured room, a hand moves through)")

@@ -35,6 +35,9 @@ class CommandContext {
   void Warn(const std::string& text) const;
   // Prints `summary` as JSON on stdout when --json.
   void EmitJson(const nlohmann::json& summary) const;
+  // What a cancelled or failed run still wrote on purpose (detect's lines so far), for the final
+  // message; "" = nothing.
+  std::string kept_output;
 
  private:
   const GlobalFlags* flags_;

@@ -1,8 +1,8 @@
 #include "app/terminal_progress.h"
 
+#include <unistd.h>
 #include <csignal>
 #include <cstdio>
-#include <unistd.h>
 
 namespace aerograsp {
 namespace {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 #include <unordered_map>
 
@@ -516,8 +517,8 @@ Grasp MakeGrasp(const std::string& name, const Eigen::Vector3d& position,
   const double off = std::abs(90.0 - AngleDeg(a, c));
   if (off > 2.0) {
     std::ostringstream s;
-    s << what << "the approach and closing axes must be orthogonal; they are " << 90.0 - off
-      << " deg apart";
+    s << what << "the approach and closing axes must be orthogonal; they are " << std::fixed
+      << std::setprecision(1) << AngleDeg(a, c) << " deg apart";
     throw Error(s.str());
   }
   c = (c - c.dot(a) * a).normalized();
