@@ -66,11 +66,23 @@ cv::FileStorage OpenStorage(const std::string& path) {
     return fs;
   } catch (const cv::Exception& e) {
     throw Error(path + ": malformed YAML/XML (" + e.err + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's parser also fails with std::length_error on some malformed keys.
+    throw Error(path + ": malformed YAML/XML (" + e.what() + ")");
   }
+}
+
+// parent[key], or an empty node when `parent` is not a map (OpenCV asserts on that).
+cv::FileNode Child(const cv::FileNode& parent, const std::string& key) {
+  return parent.isMap() ? parent[key] : cv::FileNode();
 }
 
 cv::FileNode Required(const cv::FileNode& parent, const std::string& key,
                       const std::string& where) {
+  if (!parent.isMap()) {
+    throw Error(where + ": expected a map of fields (with '" + key + "'), found " +
+                (parent.isSeq() ? "a sequence" : "a single value"));
+  }
   const cv::FileNode n = parent[key];
   if (n.empty() || n.isNone()) throw Error(where + ": missing field '" + key + "'");
   return n;
@@ -184,7 +196,7 @@ CameraIntrinsics ReadPinholeCamera(const cv::FileNode& node, const std::string& 
                                    const std::string& distortion_key,
                                    std::vector<std::string>* notes) {
   CameraIntrinsics c;
-  const std::string model_name = Lower(static_cast<std::string>(node["camera_model"]));
+  const std::string model_name = Lower(static_cast<std::string>(Child(node, "camera_model")));
   if (!model_name.empty() && model_name != "pinhole") {
     throw Error(where + ": camera_model '" + model_name + "' is not supported (only pinhole)");
   }
@@ -198,7 +210,7 @@ CameraIntrinsics ReadPinholeCamera(const cv::FileNode& node, const std::string& 
   c.height = static_cast<int>(res[1]);
   const std::vector<double> d =
       Numbers(Required(node, distortion_key, where), where + ": " + distortion_key);
-  std::string dist_model = Lower(static_cast<std::string>(node["distortion_model"]));
+  std::string dist_model = Lower(static_cast<std::string>(Child(node, "distortion_model")));
   if (dist_model.empty()) dist_model = "radtan";
   if (dist_model == "radtan" || dist_model == "radial-tangential" || dist_model == "plumb_bob") {
     c.distortion = Distortion(d, where + ": " + distortion_key);
@@ -296,7 +308,7 @@ StereoCalibration ReadCalibrationYaml(const std::string& path) {
       RotationFrom(Numbers(Required(root, "R", path), path + ": R"), path + ": R");
   const std::vector<double> t = NumbersOfSize(root, "T", 3, path);
   double unit = 1.0;
-  const cv::FileNode unit_node = root["T_unit"];
+  const cv::FileNode unit_node = Child(root, "T_unit");
   if (!unit_node.empty()) {
     const std::string u = Lower(static_cast<std::string>(unit_node));
     if (u == "m") {
@@ -334,9 +346,9 @@ StereoCalibration ReadOpenCvStereoCalib(const std::string& intrinsics_path,
                  intrinsics_path + ": D2");
   // stereo_calib does not write the image size; some tools add it.
   for (const cv::FileNode& root : {ri, re}) {
-    if (!root["image_width"].empty() && !root["image_height"].empty()) {
-      c.left.width = c.right.width = static_cast<int>(root["image_width"]);
-      c.left.height = c.right.height = static_cast<int>(root["image_height"]);
+    if (!Child(root, "image_width").empty() && !Child(root, "image_height").empty()) {
+      c.left.width = c.right.width = static_cast<int>(Child(root, "image_width"));
+      c.left.height = c.right.height = static_cast<int>(Child(root, "image_height"));
     }
   }
   c.right_from_left_R =
@@ -453,7 +465,7 @@ StereoCalibration ReadEurocSensors(const std::string& cam0_sensor_yaml,
   for (int i = 0; i < 2; ++i) {
     cv::FileStorage fs = OpenStorage(paths[i]);
     const cv::FileNode root = fs.root();
-    const std::string type = static_cast<std::string>(root["sensor_type"]);
+    const std::string type = static_cast<std::string>(Child(root, "sensor_type"));
     if (!type.empty() && Lower(type) != "camera") {
       throw Error(paths[i] + ": sensor_type is '" + type + "', not camera");
     }

@@ -309,6 +309,23 @@ TEST(KalibrCamchain, RejectsIncompleteChains) {
   ExpectError([&] { ReadKalibrCamchain(dir.Write("omni.yaml", omni)); }, {"omni.yaml", "omni"});
 }
 
+// Found by tests/fuzz: YAML whose root or camera is not a map, or that OpenCV's parser fails on
+// with a non-OpenCV exception, is an Error naming the file (and the camera), not an abort.
+TEST(CalibrationReaders, RejectFilesThatAreNotMapsOrNotYaml) {
+  TempDir dir;
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("seq.yaml", "- 1\n- 2\n")); },
+              {"seq.yaml", "expected a map", "image_width"});
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("chain.yaml", "cam0: 5\ncam1: 6\n")); },
+              {"chain.yaml", "cam0", "expected a map"});
+  const std::string seq = dir.Write("sensor.yaml", "- camera\n");
+  ExpectError([&] { ReadEurocSensors(seq, seq); }, {"sensor.yaml", "expected a map"});
+  const std::string intrinsics = dir.Write("intrinsics.yml", "- 1\n");
+  ExpectError([&] { ReadOpenCvStereoCalib(intrinsics, intrinsics, 1.0); },
+              {"intrinsics.yml", "expected a map", "M1"});
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("key.yaml", "  s:]\n  :\n")); },
+              {"key.yaml", "malformed YAML"});
+}
+
 TEST(EurocSensors, ReadsTheRealSensorYamls) {
   REQUIRE_SHARED_DATA("euroc_v1_01_micro");
   const fs::path mav0 = SharedData() / "euroc_v1_01_micro/mav0";

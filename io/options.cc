@@ -258,6 +258,17 @@ void OptionRegistry::LoadFile(const std::string& path) const {
 }
 
 void OptionRegistry::SaveFile(const std::string& path) const {
+  // JSON holds only UTF-8 text: a value given on the command line in another encoding (a Latin-1
+  // path) is refused here, naming the option, rather than failing inside the JSON writer.
+  for (const Entry& e : entries_) {
+    if (e.kind != Kind::kString && e.kind != Kind::kChoice) continue;
+    try {
+      nlohmann::json(*static_cast<std::string*>(e.target)).dump();
+    } catch (const nlohmann::json::type_error&) {
+      throw UsageError(path + ": cannot write option " + e.name +
+                       ": its value is not valid UTF-8 text");
+    }
+  }
   WriteFileAtomic(path, ToJson().dump(2) + "\n");
 }
 

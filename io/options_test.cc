@@ -153,5 +153,26 @@ TEST(OptionRegistry, FileRoundTripIsAtomic) {
   std::remove(path.c_str());
 }
 
+// Found by tests/fuzz: a command-line value that is not UTF-8 (a Latin-1 path) cannot go into a
+// JSON config; --write-config refuses it naming the option instead of failing in the JSON writer.
+TEST(OptionRegistry, SaveFileRefusesValuesThatAreNotUtf8) {
+  std::string masks = "masks";
+  OptionRegistry r;
+  r.Add("capture.masks", &masks, "masks folder");
+  OptionRegistry::SetFromText(*r.Find("capture.masks"), "m\xe4sks");
+  const std::string path = testing::TempDir() + "/options_utf8_test.json";
+  try {
+    r.SaveFile(path);
+    FAIL() << "no UsageError";
+  } catch (const UsageError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find("capture.masks"), std::string::npos) << m;
+    EXPECT_NE(m.find("UTF-8"), std::string::npos) << m;
+  }
+  std::ifstream in(path);
+  EXPECT_FALSE(in.good());
+}
+
 }  // namespace
 }  // namespace aerograsp
