@@ -11,6 +11,7 @@
 
 #include "app/cli_options.h"
 #include "app/command.h"
+#include "app/ground_truth.h"
 #include "app/pose_error.h"
 #include "io/capture.h"
 #include "io/error.h"
@@ -22,43 +23,6 @@
 
 namespace aerograsp {
 namespace {
-
-// Ground truth of a rendered capture (gt.json from `aerograsp synth`), to score detections.
-struct GroundTruth {
-  struct Frame {
-    Eigen::Matrix4d left_from_object = Eigen::Matrix4d::Identity();
-    bool present = false;
-    bool occluded = false;  // Part of the object hidden behind an occluder (`random` captures).
-  };
-  std::map<std::string, Frame> frames;
-  Eigen::Vector3d centre_in_object = Eigen::Vector3d::Zero();  // Centre of the object's box.
-};
-
-GroundTruth ReadGroundTruth(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path + ": cannot open the ground truth");
-  nlohmann::json j;
-  try {
-    in >> j;
-    GroundTruth gt;
-    const auto& object = j.at("object");
-    const double height = object.contains("size_m") ? object.at("size_m").at(2).get<double>()
-                                                    : object.at("height_m").get<double>();
-    gt.centre_in_object = Eigen::Vector3d(0, 0, 0.5 * height);
-    for (const auto& f : j.at("frames")) {
-      GroundTruth::Frame frame;
-      frame.present = f.at("object_present").get<bool>();
-      frame.occluded = f.value("occluded", false);
-      const auto& T = f.at("T_left_from_object");
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) frame.left_from_object(r, c) = T.at(r).at(c).get<double>();
-      gt.frames[f.at("name").get<std::string>()] = frame;
-    }
-    return gt;
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path + ": not a ground-truth file (" + e.what() + ")");
-  }
-}
 
 // Scores of one model over a capture against its ground truth (the rotation error as
 // RotationErrorDeg takes it). Gross
