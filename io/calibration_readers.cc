@@ -2,7 +2,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -95,6 +97,20 @@ std::vector<double> Numbers(const cv::FileNode& n, const std::string& what) {
   try {
     if (n.isMap() && !n["data"].empty() && n["dt"].empty()) return Numbers(n["data"], what);
     if (n.isMap()) {
+      // OpenCV allocates rows x cols x channels before reading the data: a few bytes announcing a
+      // huge matrix must not allocate gigabytes.
+      const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
+      if (!rows.empty() && !cols.empty()) {
+        const std::string dt = n["dt"].isString() ? static_cast<std::string>(n["dt"]) : "";
+        const double channels = std::max(1, std::atoi(dt.c_str()));
+        const double r = static_cast<double>(rows), c = static_cast<double>(cols);
+        if (!(r >= 0 && c >= 0 && r * c * channels <= static_cast<double>(data.size()))) {
+          std::ostringstream s;
+          s << what << ": rows x cols (" << r << " x " << c << ") is more than the "
+            << data.size() << " values of data";
+          throw Error(s.str());
+        }
+      }
       cv::Mat m;
       n >> m;
       if (m.empty()) throw Error(what + " is not a matrix");
@@ -124,6 +140,17 @@ std::vector<double> NumbersOfSize(const cv::FileNode& parent, const std::string&
                 std::to_string(count));
   }
   return v;
+}
+
+// An image side read as a number. Values beyond int's range are refused here (the conversion would
+// be undefined); zero, negative and implausible sizes are left to StereoCalibration::Validate.
+int ImageSide(double v, const std::string& what) {
+  if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max())) {
+    std::ostringstream s;
+    s << what << " " << v << " is not an image size in pixels";
+    throw Error(s.str());
+  }
+  return static_cast<int>(v);
 }
 
 void SetFromK(const std::vector<double>& k, const std::string& what, CameraIntrinsics* c) {
@@ -206,8 +233,8 @@ CameraIntrinsics ReadPinholeCamera(const cv::FileNode& node, const std::string& 
   c.cx = in[2];
   c.cy = in[3];
   const std::vector<double> res = NumbersOfSize(node, "resolution", 2, where);
-  c.width = static_cast<int>(res[0]);
-  c.height = static_cast<int>(res[1]);
+  c.width = ImageSide(res[0], where + ": resolution");
+  c.height = ImageSide(res[1], where + ": resolution");
   const std::vector<double> d =
       Numbers(Required(node, distortion_key, where), where + ": " + distortion_key);
   std::string dist_model = Lower(static_cast<std::string>(Child(node, "distortion_model")));
@@ -297,8 +324,8 @@ StereoCalibration ReadCalibrationYaml(const std::string& path) {
   c.source = path;
   const std::vector<double> size_w = NumbersOfSize(root, "image_width", 1, path);
   const std::vector<double> size_h = NumbersOfSize(root, "image_height", 1, path);
-  c.left.width = c.right.width = static_cast<int>(size_w[0]);
-  c.left.height = c.right.height = static_cast<int>(size_h[0]);
+  c.left.width = c.right.width = ImageSide(size_w[0], path + ": image_width");
+  c.left.height = c.right.height = ImageSide(size_h[0], path + ": image_height");
   SetFromK(NumbersOfSize(root, "M1", 9, path), path + ": M1", &c.left);
   SetFromK(NumbersOfSize(root, "M2", 9, path), path + ": M2", &c.right);
   c.left.distortion = Distortion(Numbers(Required(root, "D1", path), path + ": D1"), path + ": D1");

@@ -324,6 +324,35 @@ TEST(CalibrationReaders, RejectFilesThatAreNotMapsOrNotYaml) {
               {"intrinsics.yml", "expected a map", "M1"});
   ExpectError([&] { ReadCalibrationYaml(dir.Write("key.yaml", "  s:]\n  :\n")); },
               {"key.yaml", "malformed YAML"});
+  // A matrix announcing more values than its data holds is refused before OpenCV allocates it.
+  ExpectError(
+      [&] {
+        ReadCalibrationYaml(dir.Write(
+            "huge.yaml", "image_width: 640\nimage_height: 480\nM1: !!opencv-matrix\n"
+                         "   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n"));
+      },
+      {"huge.yaml", "M1", "rows x cols"});
+}
+
+// Found by tests/fuzz: an image size beyond int's range is refused naming the field (the
+// conversion to int was undefined behaviour).
+TEST(CalibrationReaders, RejectImageSizesBeyondInt) {
+  TempDir dir;
+  const std::string good_path = (dir.path() / "good.yaml").string();
+  WriteCalibrationYaml(ExampleCalibration(), good_path);
+  std::ifstream in(good_path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("image_width: 640"), 16, "image_width: 1e300");
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("wide.yaml", text)); },
+              {"wide.yaml", "image_width", "not an image size"});
+  const std::string cam =
+      "  camera_model: pinhole\n  distortion_coeffs: [0.1, 0.01, 0, 0]\n"
+      "  distortion_model: radtan\n  intrinsics: [450, 450, 376, 240]\n";
+  const std::string chain = "cam0:\n" + cam + "  resolution: [752, -1e20]\ncam1:\n" + cam +
+                            "  resolution: [752, 480]\n  T_cn_cnm1:\n  - [1, 0, 0, -0.1]\n"
+                            "  - [0, 1, 0, 0]\n  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]\n";
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("tall.yaml", chain)); },
+              {"tall.yaml", "cam0", "resolution", "not an image size"});
 }
 
 TEST(EurocSensors, ReadsTheRealSensorYamls) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -673,9 +674,14 @@ std::unique_ptr<Capture> OpenEuroc(const fs::path& root, const fs::path& mav0) {
   std::set<int64_t> cam1_used;
   std::vector<std::string> left, right, left_only, right_only, names;
   size_t dropped = 0;
+  constexpr int64_t kMinStamp = std::numeric_limits<int64_t>::min();
+  constexpr int64_t kMaxStamp = std::numeric_limits<int64_t>::max();
   for (const auto& [stamp, file] : cam0) {
-    auto it = cam1_by_stamp.lower_bound(stamp - tolerance_ns);
-    const bool paired = it != cam1_by_stamp.end() && it->first <= stamp + tolerance_ns &&
+    // The window saturates at int64's limits (a stamp there must not overflow).
+    const int64_t lo = stamp < kMinStamp + tolerance_ns ? kMinStamp : stamp - tolerance_ns;
+    const int64_t hi = stamp > kMaxStamp - tolerance_ns ? kMaxStamp : stamp + tolerance_ns;
+    auto it = cam1_by_stamp.lower_bound(lo);
+    const bool paired = it != cam1_by_stamp.end() && it->first <= hi &&
                         !cam1_used.count(it->first);
     const bool exists = fs::is_regular_file(root / file);
     if (!paired) {

@@ -680,6 +680,30 @@ void WriteEurocCopy(const fs::path& root, int n) {
   }
 }
 
+// Found by tests/fuzz: data.csv stamps at int64's limits pair without overflowing the 1 ms window
+// (the arithmetic was undefined).
+TEST(Capture, PairsEurocStampsAtTheInt64Limits) {
+  TempDir dir;
+  const std::string cam =
+      "  camera_model: pinhole\n  distortion_coeffs: [0, 0, 0, 0]\n  distortion_model: radtan\n"
+      "  intrinsics: [60, 60, 32, 24]\n  resolution: [64, 48]\n";
+  dir.Write("camchain.yaml", "cam0:\n" + cam + "cam1:\n" + cam +
+                                 "  T_cn_cnm1:\n  - [1, 0, 0, -0.1]\n  - [0, 1, 0, 0]\n"
+                                 "  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]\n");
+  for (int c = 0; c < 2; ++c) {
+    const fs::path data = dir.path() / "mav0" / ("cam" + std::to_string(c)) / "data";
+    fs::create_directories(data);
+    cv::imwrite((data / "a.png").string(), Level(64, 48, 0, c));
+    cv::imwrite((data / "b.png").string(), Level(64, 48, 1, c));
+    std::ofstream(data.parent_path() / "data.csv")
+        << "#timestamp [ns],filename\n-9223372036854775808,a.png\n9223372036854775807,b.png\n";
+  }
+  const auto capture = Capture::Open(dir.str());
+  ASSERT_EQ(capture->size(), 2u);
+  EXPECT_EQ(capture->frame_name(0), "a.png");
+  EXPECT_EQ(capture->frame_name(1), "b.png");
+}
+
 TEST(Capture, ReadsEurocWithAKalibrCamchainAndRejectsBrokenOnes) {
   REQUIRE_SHARED_DATA("euroc_v1_01_micro");
   REQUIRE_SHARED_DATA("calibration/kalibr_camchain");

@@ -225,10 +225,16 @@ void OptionRegistry::FromJson(const nlohmann::json& config, const std::string& s
             SetFromText(*e, v.is_number_unsigned() ? std::to_string(v.get<unsigned long long>())
                                                    : std::to_string(v.get<long long>()));
             break;
-          case Kind::kDouble:
+          case Kind::kDouble: {
             if (!v.is_number()) throw Error("expected a number");
-            SetFromText(*e, FormatDouble(v.get<double>()));
+            // Checked through the text (same messages), then set exactly: FormatDouble keeps 12
+            // digits, and a config must read back the values --write-config wrote.
+            const double d = v.get<double>();
+            if (std::isfinite(d)) CheckRange(*e, d);
+            SetFromText(*e, FormatDouble(d));
+            *static_cast<double*>(e->target) = d;
             break;
+          }
           case Kind::kString:
           case Kind::kChoice:
             if (!v.is_string()) throw Error("expected a string");

@@ -153,6 +153,26 @@ TEST(OptionRegistry, FileRoundTripIsAtomic) {
   std::remove(path.c_str());
 }
 
+// Found by tests/fuzz: a config's numbers are read exactly, so --write-config then --config gives
+// the same values (they were rounded to 12 digits).
+TEST(OptionRegistry, ConfigNumbersReadBackExactly) {
+  Demo d;
+  OptionRegistry r;
+  d.Register(&r);
+  OptionRegistry::SetFromText(*r.Find("stage.tol"), "1.2345678901234567");
+  const std::string path = testing::TempDir() + "/options_exact_test.json";
+  r.SaveFile(path);
+  Demo e;
+  OptionRegistry re;
+  e.Register(&re);
+  re.LoadFile(path);
+  EXPECT_EQ(e.tol, d.tol);
+  EXPECT_EQ(re.ToJson(), r.ToJson());
+  EXPECT_THROW(re.FromJson(nlohmann::json{{"stage", {{"tol", 10.000000000001}}}}, "cfg.json"),
+               UsageError);
+  std::remove(path.c_str());
+}
+
 // Found by tests/fuzz: a command-line value that is not UTF-8 (a Latin-1 path) cannot go into a
 // JSON config; --write-config refuses it naming the option instead of failing in the JSON writer.
 TEST(OptionRegistry, SaveFileRefusesValuesThatAreNotUtf8) {
