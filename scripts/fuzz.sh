@@ -57,7 +57,7 @@ for t in "${TARGETS[@]}"; do
   result=ok
   if [ "$rc" -ne 0 ]; then
     found=1
-    kind=$(grep -oE 'ERROR: libFuzzer: [a-z-]+|ERROR: AddressSanitizer: [a-z-]+|runtime error|fuzz_options: [^:]*' "$log" | head -1 || true)
+    kind=$(grep -oE "throwing an instance of '[^']*'|ERROR: (libFuzzer|AddressSanitizer|LeakSanitizer): [a-z -]+|runtime error: [a-z -]+|fuzz_options: [^:]*" "$log" | head -1 || true)
     artefact=$(sed -nE 's/.*Test unit written to (.*)$/\1/p' "$log" | tail -1)
     result="FOUND ${kind:-exit $rc}${artefact:+ -> $artefact} (see $log)"
   fi
