@@ -2,7 +2,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -66,11 +68,23 @@ cv::FileStorage OpenStorage(const std::string& path) {
     return fs;
   } catch (const cv::Exception& e) {
     throw Error(path + ": malformed YAML/XML (" + e.err + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's parser also fails with std::length_error on some malformed keys.
+    throw Error(path + ": malformed YAML/XML (" + e.what() + ")");
   }
+}
+
+// parent[key], or an empty node when `parent` is not a map (OpenCV asserts on that).
+cv::FileNode Child(const cv::FileNode& parent, const std::string& key) {
+  return parent.isMap() ? parent[key] : cv::FileNode();
 }
 
 cv::FileNode Required(const cv::FileNode& parent, const std::string& key,
                       const std::string& where) {
+  if (!parent.isMap()) {
+    throw Error(where + ": expected a map of fields (with '" + key + "'), found " +
+                (parent.isSeq() ? "a sequence" : "a single value"));
+  }
   const cv::FileNode n = parent[key];
   if (n.empty() || n.isNone()) throw Error(where + ": missing field '" + key + "'");
   return n;
@@ -83,6 +97,20 @@ std::vector<double> Numbers(const cv::FileNode& n, const std::string& what) {
   try {
     if (n.isMap() && !n["data"].empty() && n["dt"].empty()) return Numbers(n["data"], what);
     if (n.isMap()) {
+      // OpenCV allocates rows x cols x channels before reading the data: a few bytes announcing a
+      // huge matrix must not allocate gigabytes.
+      const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
+      if (!rows.empty() && !cols.empty()) {
+        const std::string dt = n["dt"].isString() ? static_cast<std::string>(n["dt"]) : "";
+        const double channels = std::max(1, std::atoi(dt.c_str()));
+        const double r = static_cast<double>(rows), c = static_cast<double>(cols);
+        if (!(r >= 0 && c >= 0 && r * c * channels <= static_cast<double>(data.size()))) {
+          std::ostringstream s;
+          s << what << ": rows x cols (" << r << " x " << c << ") is more than the "
+            << data.size() << " values of data";
+          throw Error(s.str());
+        }
+      }
       cv::Mat m;
       n >> m;
       if (m.empty()) throw Error(what + " is not a matrix");
@@ -112,6 +140,17 @@ std::vector<double> NumbersOfSize(const cv::FileNode& parent, const std::string&
                 std::to_string(count));
   }
   return v;
+}
+
+// An image side read as a number. Values beyond int's range are refused here (the conversion would
+// be undefined); zero, negative and implausible sizes are left to StereoCalibration::Validate.
+int ImageSide(double v, const std::string& what) {
+  if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max())) {
+    std::ostringstream s;
+    s << what << " " << v << " is not an image size in pixels";
+    throw Error(s.str());
+  }
+  return static_cast<int>(v);
 }
 
 void SetFromK(const std::vector<double>& k, const std::string& what, CameraIntrinsics* c) {
@@ -184,7 +223,7 @@ CameraIntrinsics ReadPinholeCamera(const cv::FileNode& node, const std::string& 
                                    const std::string& distortion_key,
                                    std::vector<std::string>* notes) {
   CameraIntrinsics c;
-  const std::string model_name = Lower(static_cast<std::string>(node["camera_model"]));
+  const std::string model_name = Lower(static_cast<std::string>(Child(node, "camera_model")));
   if (!model_name.empty() && model_name != "pinhole") {
     throw Error(where + ": camera_model '" + model_name + "' is not supported (only pinhole)");
   }
@@ -194,11 +233,11 @@ CameraIntrinsics ReadPinholeCamera(const cv::FileNode& node, const std::string& 
   c.cx = in[2];
   c.cy = in[3];
   const std::vector<double> res = NumbersOfSize(node, "resolution", 2, where);
-  c.width = static_cast<int>(res[0]);
-  c.height = static_cast<int>(res[1]);
+  c.width = ImageSide(res[0], where + ": resolution");
+  c.height = ImageSide(res[1], where + ": resolution");
   const std::vector<double> d =
       Numbers(Required(node, distortion_key, where), where + ": " + distortion_key);
-  std::string dist_model = Lower(static_cast<std::string>(node["distortion_model"]));
+  std::string dist_model = Lower(static_cast<std::string>(Child(node, "distortion_model")));
   if (dist_model.empty()) dist_model = "radtan";
   if (dist_model == "radtan" || dist_model == "radial-tangential" || dist_model == "plumb_bob") {
     c.distortion = Distortion(d, where + ": " + distortion_key);
@@ -285,8 +324,8 @@ StereoCalibration ReadCalibrationYaml(const std::string& path) {
   c.source = path;
   const std::vector<double> size_w = NumbersOfSize(root, "image_width", 1, path);
   const std::vector<double> size_h = NumbersOfSize(root, "image_height", 1, path);
-  c.left.width = c.right.width = static_cast<int>(size_w[0]);
-  c.left.height = c.right.height = static_cast<int>(size_h[0]);
+  c.left.width = c.right.width = ImageSide(size_w[0], path + ": image_width");
+  c.left.height = c.right.height = ImageSide(size_h[0], path + ": image_height");
   SetFromK(NumbersOfSize(root, "M1", 9, path), path + ": M1", &c.left);
   SetFromK(NumbersOfSize(root, "M2", 9, path), path + ": M2", &c.right);
   c.left.distortion = Distortion(Numbers(Required(root, "D1", path), path + ": D1"), path + ": D1");
@@ -296,7 +335,7 @@ StereoCalibration ReadCalibrationYaml(const std::string& path) {
       RotationFrom(Numbers(Required(root, "R", path), path + ": R"), path + ": R");
   const std::vector<double> t = NumbersOfSize(root, "T", 3, path);
   double unit = 1.0;
-  const cv::FileNode unit_node = root["T_unit"];
+  const cv::FileNode unit_node = Child(root, "T_unit");
   if (!unit_node.empty()) {
     const std::string u = Lower(static_cast<std::string>(unit_node));
     if (u == "m") {
@@ -334,9 +373,9 @@ StereoCalibration ReadOpenCvStereoCalib(const std::string& intrinsics_path,
                  intrinsics_path + ": D2");
   // stereo_calib does not write the image size; some tools add it.
   for (const cv::FileNode& root : {ri, re}) {
-    if (!root["image_width"].empty() && !root["image_height"].empty()) {
-      c.left.width = c.right.width = static_cast<int>(root["image_width"]);
-      c.left.height = c.right.height = static_cast<int>(root["image_height"]);
+    if (!Child(root, "image_width").empty() && !Child(root, "image_height").empty()) {
+      c.left.width = c.right.width = static_cast<int>(Child(root, "image_width"));
+      c.left.height = c.right.height = static_cast<int>(Child(root, "image_height"));
     }
   }
   c.right_from_left_R =
@@ -453,7 +492,7 @@ StereoCalibration ReadEurocSensors(const std::string& cam0_sensor_yaml,
   for (int i = 0; i < 2; ++i) {
     cv::FileStorage fs = OpenStorage(paths[i]);
     const cv::FileNode root = fs.root();
-    const std::string type = static_cast<std::string>(root["sensor_type"]);
+    const std::string type = static_cast<std::string>(Child(root, "sensor_type"));
     if (!type.empty() && Lower(type) != "camera") {
       throw Error(paths[i] + ": sensor_type is '" + type + "', not camera");
     }

@@ -309,6 +309,52 @@ TEST(KalibrCamchain, RejectsIncompleteChains) {
   ExpectError([&] { ReadKalibrCamchain(dir.Write("omni.yaml", omni)); }, {"omni.yaml", "omni"});
 }
 
+// Found by tests/fuzz: YAML whose root or camera is not a map, or that OpenCV's parser fails on
+// with a non-OpenCV exception, is an Error naming the file (and the camera), not an abort.
+TEST(CalibrationReaders, RejectFilesThatAreNotMapsOrNotYaml) {
+  TempDir dir;
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("seq.yaml", "- 1\n- 2\n")); },
+              {"seq.yaml", "expected a map", "image_width"});
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("chain.yaml", "cam0: 5\ncam1: 6\n")); },
+              {"chain.yaml", "cam0", "expected a map"});
+  const std::string seq = dir.Write("sensor.yaml", "- camera\n");
+  ExpectError([&] { ReadEurocSensors(seq, seq); }, {"sensor.yaml", "expected a map"});
+  const std::string intrinsics = dir.Write("intrinsics.yml", "- 1\n");
+  ExpectError([&] { ReadOpenCvStereoCalib(intrinsics, intrinsics, 1.0); },
+              {"intrinsics.yml", "expected a map", "M1"});
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("key.yaml", "  s:]\n  :\n")); },
+              {"key.yaml", "malformed YAML"});
+  // A matrix announcing more values than its data holds is refused before OpenCV allocates it.
+  ExpectError(
+      [&] {
+        ReadCalibrationYaml(dir.Write(
+            "huge.yaml", "image_width: 640\nimage_height: 480\nM1: !!opencv-matrix\n"
+                         "   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n"));
+      },
+      {"huge.yaml", "M1", "rows x cols"});
+}
+
+// Found by tests/fuzz: an image size beyond int's range is refused naming the field (the
+// conversion to int was undefined behaviour).
+TEST(CalibrationReaders, RejectImageSizesBeyondInt) {
+  TempDir dir;
+  const std::string good_path = (dir.path() / "good.yaml").string();
+  WriteCalibrationYaml(ExampleCalibration(), good_path);
+  std::ifstream in(good_path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("image_width: 640"), 16, "image_width: 1e300");
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("wide.yaml", text)); },
+              {"wide.yaml", "image_width", "not an image size"});
+  const std::string cam =
+      "  camera_model: pinhole\n  distortion_coeffs: [0.1, 0.01, 0, 0]\n"
+      "  distortion_model: radtan\n  intrinsics: [450, 450, 376, 240]\n";
+  const std::string chain = "cam0:\n" + cam + "  resolution: [752, -1e20]\ncam1:\n" + cam +
+                            "  resolution: [752, 480]\n  T_cn_cnm1:\n  - [1, 0, 0, -0.1]\n"
+                            "  - [0, 1, 0, 0]\n  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]\n";
+  ExpectError([&] { ReadKalibrCamchain(dir.Write("tall.yaml", chain)); },
+              {"tall.yaml", "cam0", "resolution", "not an image size"});
+}
+
 TEST(EurocSensors, ReadsTheRealSensorYamls) {
   REQUIRE_SHARED_DATA("euroc_v1_01_micro");
   const fs::path mav0 = SharedData() / "euroc_v1_01_micro/mav0";

@@ -247,14 +247,20 @@ void OptionRegistry::FromJson(const nlohmann::json& config, const std::string& s
             SetFromText(*e, v.is_number_unsigned() ? std::to_string(v.get<unsigned long long>())
                                                    : std::to_string(v.get<long long>()));
             break;
-          case Kind::kDouble:
+          case Kind::kDouble: {
             if (v.is_string() && IsLengthName(e->name)) {  // "120mm"
               SetFromText(*e, v.get<std::string>());
               break;
             }
             if (!v.is_number()) throw Error("expected a number");
-            SetFromText(*e, FormatDouble(v.get<double>()));
+            // Checked through the text (same messages), then set exactly: FormatDouble keeps 12
+            // digits, and a config must read back the values --write-config wrote.
+            const double d = v.get<double>();
+            if (std::isfinite(d)) CheckRange(*e, d);
+            SetFromText(*e, FormatDouble(d));
+            *static_cast<double*>(e->target) = d;
             break;
+          }
           case Kind::kString:
           case Kind::kChoice:
             if (!v.is_string()) throw Error("expected a string");
@@ -284,6 +290,17 @@ void OptionRegistry::LoadFile(const std::string& path) const {
 }
 
 void OptionRegistry::SaveFile(const std::string& path) const {
+  // JSON holds only UTF-8 text: a value given on the command line in another encoding (a Latin-1
+  // path) is refused here, naming the option, rather than failing inside the JSON writer.
+  for (const Entry& e : entries_) {
+    if (e.kind != Kind::kString && e.kind != Kind::kChoice) continue;
+    try {
+      nlohmann::json(*static_cast<std::string*>(e.target)).dump();
+    } catch (const nlohmann::json::type_error&) {
+      throw UsageError(path + ": cannot write option " + e.name +
+                       ": its value is not valid UTF-8 text");
+    }
+  }
   WriteFileAtomic(path, ToJson().dump(2) + "\n");
 }
 
