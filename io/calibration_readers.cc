@@ -53,12 +53,42 @@ std::string IndentBlockSequences(const std::string& text) {
   return out;
 }
 
+// OpenCV 4.6's YAML parser loops forever on some documents whose lines fall back below the
+// indentation of the first key (found by fuzzing; a block mapping cannot continue there in YAML
+// either). Throws Error naming the line.
+void CheckYamlIndentation(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
+  std::string line;
+  int number = 0, root_indent = -1, root_line = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const size_t first = line.find_first_not_of(" \r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (line.compare(first, 1, "%") == 0 || line.compare(first, 3, "---") == 0 ||
+        line.compare(first, 3, "...") == 0) {
+      continue;
+    }
+    const int indent = static_cast<int>(first);
+    if (root_indent < 0) {
+      root_indent = indent;
+      root_line = number;
+    } else if (indent < root_indent) {
+      throw Error(path + ": line " + std::to_string(number) +
+                  " is indented less than the first key (line " + std::to_string(root_line) +
+                  "): not valid YAML");
+    }
+  }
+}
+
 // Opens a YAML/XML file with OpenCV. Plain YAML without the "%YAML:1.0" directive (Kalibr, ROS)
 // is accepted by adding the directive in memory.
 cv::FileStorage OpenStorage(const std::string& path) {
   std::string text = ReadTextFile(path);
   const bool is_xml = text.find("<?xml") != std::string::npos;
-  if (!is_xml) text = IndentBlockSequences(text);
+  if (!is_xml) {
+    text = IndentBlockSequences(text);
+    CheckYamlIndentation(text, path);
+  }
   if (!is_xml && text.rfind("%YAML", 0) != 0) text = "%YAML:1.0\n" + text;
   try {
     cv::FileStorage fs(text,
@@ -106,8 +136,8 @@ std::vector<double> Numbers(const cv::FileNode& n, const std::string& what) {
         const double r = static_cast<double>(rows), c = static_cast<double>(cols);
         if (!(r >= 0 && c >= 0 && r * c * channels <= static_cast<double>(data.size()))) {
           std::ostringstream s;
-          s << what << ": rows x cols (" << r << " x " << c << ") is more than the "
-            << data.size() << " values of data";
+          s << what << ": rows x cols (" << r << " x " << c << ") is more than the " << data.size()
+            << " values of data";
           throw Error(s.str());
         }
       }

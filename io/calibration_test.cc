@@ -327,11 +327,22 @@ TEST(CalibrationReaders, RejectFilesThatAreNotMapsOrNotYaml) {
   // A matrix announcing more values than its data holds is refused before OpenCV allocates it.
   ExpectError(
       [&] {
-        ReadCalibrationYaml(dir.Write(
-            "huge.yaml", "image_width: 640\nimage_height: 480\nM1: !!opencv-matrix\n"
-                         "   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n"));
+        ReadCalibrationYaml(
+            dir.Write("huge.yaml",
+                      "image_width: 640\nimage_height: 480\nM1: !!opencv-matrix\n"
+                      "   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n"));
       },
       {"huge.yaml", "M1", "rows x cols"});
+}
+
+// Found by tests/fuzz: OpenCV's YAML parser never returns on this document (a line below the
+// first key's indentation, then a bare item); it is refused before OpenCV sees it.
+TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
+  TempDir dir;
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("hang.yaml", " t: d\n x -: a\n-\nx")); },
+              {"hang.yaml", "line 3 is indented less than the first key (line 1)"});
+  const std::string euroc = dir.Write("ok.yaml", "%YAML:1.0\n---\n# comment\nT_BS:\n  cols: 4\n");
+  EXPECT_NO_THROW({ ExpectError([&] { ReadEurocSensors(euroc, euroc); }, {"ok.yaml"}); });
 }
 
 // Found by tests/fuzz: an image size beyond int's range is refused naming the field (the
