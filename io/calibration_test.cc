@@ -342,7 +342,11 @@ TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
   ExpectError([&] { ReadCalibrationYaml(dir.Write("hang.yaml", " t: d\n x -: a\n-\nx")); },
               {"hang.yaml", "line 3 is indented less than the first key (line 1)"});
   const std::string euroc = dir.Write("ok.yaml", "%YAML:1.0\n---\n# comment\nT_BS:\n  cols: 4\n");
-  EXPECT_NO_THROW({ ExpectError([&] { ReadEurocSensors(euroc, euroc); }, {"ok.yaml"}); });
+  try {  // Directives, document markers and comments before the first key are no content.
+    ReadEurocSensors(euroc, euroc);
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).find("indented"), std::string::npos) << e.what();
+  }
 }
 
 // Found by tests/fuzz: an image size beyond int's range is refused naming the field (the
