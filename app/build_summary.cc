@@ -2,7 +2,10 @@
 
 #include "modeling/quality.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 namespace aerograsp {
 namespace {
@@ -67,9 +70,24 @@ std::string FormatBuildSummary(const nlohmann::json& s) {
   }
   if (s.contains("quality")) out += QualityText(s["quality"]) + "\n";
   out += "time            ";
-  if (s.contains("time_s")) {
+  if (s.contains("time_s") && s["time_s"].is_object()) {
+    // In pipeline order (JSON objects keep their keys sorted), unknown stages before the total.
+    static const char* kOrder[] = {"keyframes",    "features", "scene",
+                                   "matching",     "tracks",   "bundle_adjustment",
+                                   "segmentation", "model",    "quality"};
+    std::vector<std::string> names;
+    for (const char* n : kOrder) {
+      if (s["time_s"].contains(n)) names.push_back(n);
+    }
     for (auto it = s["time_s"].begin(); it != s["time_s"].end(); ++it) {
-      std::snprintf(buf, sizeof(buf), "%s %.2fs  ", it.key().c_str(), it.value().get<double>());
+      if (std::find(names.begin(), names.end(), it.key()) == names.end() && it.key() != "total") {
+        names.push_back(it.key());
+      }
+    }
+    if (s["time_s"].contains("total")) names.push_back("total");
+    for (const std::string& n : names) {
+      if (!s["time_s"][n].is_number()) continue;
+      std::snprintf(buf, sizeof(buf), "%s %.2fs  ", n.c_str(), s["time_s"][n].get<double>());
       out += buf;
     }
   }

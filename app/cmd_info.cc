@@ -1,6 +1,7 @@
 // `aerograsp info MODEL`: what a model file holds (points, descriptors, feature configuration,
 // views, grasps, bounding box, statistics, provenance), as text or with --json.
 #include <filesystem>
+#include <functional>
 #include <iomanip>
 #include <memory>
 #include <sstream>
@@ -76,7 +77,17 @@ int RunInfo(const std::string& path, CommandContext& context) {
   const Eigen::Vector3d size_m = model.bbox_max_in_object - model.bbox_min_in_object;
   s << "bbox         " << 1000 * size_m.x() << " x " << 1000 * size_m.y() << " x "
     << 1000 * size_m.z() << " mm  (min " << MmText(model.bbox_min_in_object) << ", max "
-    << MmText(model.bbox_max_in_object) << ")\n";
+    << MmText(model.bbox_max_in_object)
+    << "; lone points left out, down to z = 0)\n";
+  if (model.num_points() > 0) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const Eigen::Vector3f& p : model.points_in_object) {
+      lo = lo.cwiseMin(p.cast<double>());
+      hi = hi.cwiseMax(p.cast<double>());
+    }
+    s << "point extent " << 1000 * (hi - lo).x() << " x " << 1000 * (hi - lo).y() << " x "
+      << 1000 * (hi - lo).z() << " mm  (all " << model.num_points() << " points)\n";
+  }
   s << "grasps       " << model.grasps.size() << "\n";
   for (const Grasp& g : model.grasps) {
     s << "  " << text(g.name) << ": position " << MmText(g.position_in_object) << ", approach "
@@ -90,15 +101,28 @@ int RunInfo(const std::string& path, CommandContext& context) {
     }
   }
   if (model.statistics.contains("quality")) {
-    s << text(QualityText(model.statistics["quality"])) << "\n";
+    std::istringstream lines(QualityText(model.statistics["quality"]));
+    for (std::string line; std::getline(lines, line);) s << text(line) << "\n";
   } else {
     s << "quality      not assessed (built before the quality report)\n";
   }
-  s << "statistics   "
-    << (model.statistics.empty()
-            ? "none"
-            : text(model.statistics.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)))
-    << "\n";
+  // The build's statistics, one "key: value" line each (nested objects indented), not one line
+  // of JSON.
+  s << "statistics   " << (model.statistics.empty() ? "none" : "") << "\n";
+  std::function<void(const nlohmann::json&, const std::string&)> print =
+      [&](const nlohmann::json& j, const std::string& indent) {
+        for (auto it = j.begin(); it != j.end(); ++it) {
+          if (it.value().is_object() && !it.value().empty()) {
+            s << indent << text(it.key()) << ":\n";
+            print(it.value(), indent + "  ");
+          } else {
+            s << indent << text(it.key()) << ": "
+              << text(it.value().dump(-1, ' ', false, nlohmann::json::error_handler_t::replace))
+              << "\n";
+          }
+        }
+      };
+  if (model.statistics.is_object()) print(model.statistics, "  ");
   s << "provenance   aerograsp " << (model.tool_version.empty() ? "?" : text(model.tool_version))
     << ", capture " << (model.capture_path.empty() ? "?" : text(model.capture_path)) << ", created "
     << (model.created_utc.empty() ? "?" : text(model.created_utc)) << "\n";

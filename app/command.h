@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "app/terminal_progress.h"
 #include "io/progress.h"
 
 namespace aerograsp {
@@ -41,7 +42,7 @@ class CommandContext {
 
  private:
   const GlobalFlags* flags_;
-  std::unique_ptr<Progress> progress_;
+  std::unique_ptr<TerminalProgress> progress_;
 };
 
 using RunFunction = std::function<int(CommandContext&)>;

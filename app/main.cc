@@ -23,10 +23,12 @@ Progress* CommandContext::progress() {
 }
 
 void CommandContext::Print(const std::string& text) const {
+  if (progress_) progress_->FinishLine();
   if (!flags_->quiet && !flags_->json) std::cout << text << std::flush;
 }
 
 void CommandContext::Warn(const std::string& text) const {
+  if (progress_) progress_->FinishLine();
   if (!flags_->quiet) std::cerr << "warning: " << text << "\n";
 }
 

@@ -62,6 +62,13 @@ void TerminalProgress::Draw(size_t done) {
   std::string bar(static_cast<size_t>(filled), '#');
   bar.resize(width, '.');
   const double elapsed = stage_clock_.ElapsedSeconds();
+  if (total_ == 0) {  // A stage without countable steps: no bar, no 0/0.
+    std::fprintf(stderr, "\r%-22s working ... %s elapsed%30s", stage_.c_str(),
+                 FormatSeconds(elapsed).c_str(), "");
+    std::fflush(stderr);
+    line_open_ = true;
+    return;
+  }
   std::string eta = "--";
   if (done > 0 && total_ > 0) eta = FormatSeconds(elapsed / frac - elapsed);
   std::fprintf(stderr, "\r%-22s [%s] %zu/%zu  %s elapsed, ETA %s   ", stage_.c_str(), bar.c_str(),

@@ -16,9 +16,10 @@ class TerminalProgress : public Progress {
   void BeginStage(const std::string& stage, size_t total) override;
   void Advance(size_t done) override;
   void Message(const std::string& text) override;
+  // Ends a bar drawn in place, so that text printed next starts on its own line.
+  void FinishLine();
 
  private:
-  void FinishLine();
   void Draw(size_t done);
 
   bool enabled_;
