@@ -36,6 +36,32 @@ if(AEROGRASP_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 
+# The Python module (app/python): on by default when pybind11 and Python 3 with its headers are
+# found. The interpreter defaults to the system's /usr/bin/python3 (its numpy and pytest are
+# Debian's), not whatever python3 comes first on PATH.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter for the aerograsp module")
+endif()
+find_package(Python3 COMPONENTS Interpreter Development QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+if(Python3_FOUND AND pybind11_FOUND)
+  set(_aerograsp_python_default ON)
+else()
+  set(_aerograsp_python_default OFF)
+endif()
+option(AEROGRASP_BUILD_PYTHON "Build the Python module (pybind11)" ${_aerograsp_python_default})
+if(AEROGRASP_BUILD_PYTHON)
+  if(NOT (Python3_FOUND AND pybind11_FOUND))
+    message(FATAL_ERROR "AEROGRASP_BUILD_PYTHON needs pybind11 and Python 3 with its headers "
+      "(apt-get install pybind11-dev python3-dev)")
+  endif()
+  message(STATUS "Python module: on (${Python3_EXECUTABLE}, Python ${Python3_VERSION}, pybind11 ${pybind11_VERSION})")
+else()
+  message(STATUS "Python module: off (needs pybind11 and Python 3 with its headers; AEROGRASP_BUILD_PYTHON)")
+endif()
+
 add_compile_definitions(AEROGRASP_VERSION="${PROJECT_VERSION}")
 
 # Module order (what may link what): io <- modeling/features <- modeling/runtime <- modeling

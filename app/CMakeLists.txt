@@ -25,3 +25,7 @@ install(TARGETS aerograsp RUNTIME DESTINATION bin)
 if(AEROGRASP_BUILD_GUI)
   add_subdirectory(studio)
 endif()
+
+if(AEROGRASP_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()

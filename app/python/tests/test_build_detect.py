@@ -1,0 +1,96 @@
+"""build() with a progress callback and cancellation; Detector on a rendered approach, poses
+against the renderer's ground truth."""
+import os
+import signal
+import threading
+
+import numpy as np
+import pytest
+
+import aerograsp
+from conftest import pose_errors, read_ground_truth
+
+
+def test_build_reports_progress(build_run):
+    model, calls = build_run
+    stages = [stage for stage, _, _ in calls]
+    assert "features" in stages and "bundle adjustment" in stages, sorted(set(stages))
+    assert all(done <= total for _, done, total in calls if total > 0)
+
+
+def test_build_cancel_from_progress(orbit_capture):
+    class Stop(Exception):
+        pass
+
+    def stop(stage, done, total):
+        if done >= 1:
+            raise Stop(stage)
+    with pytest.raises(Stop):  # The callable's own exception cancels the build.
+        aerograsp.build(str(orbit_capture), progress=stop)
+
+
+def test_build_ctrl_c(orbit_capture):
+    # SIGINT while the build runs without the GIL: the progress hook's signal check cancels it.
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            aerograsp.build(str(orbit_capture))
+    finally:
+        timer.cancel()
+
+
+def test_capture(approach_capture):
+    capture = aerograsp.read_capture(str(approach_capture))
+    assert len(capture) == 10 and capture.frame_names[0] == "000000.png"
+    left, right = capture.read(0)
+    assert left.dtype == np.uint8 and left.shape[:2] == (360, 640) and right.shape == left.shape
+    cal = capture.calibration
+    assert cal.left_size == (640, 360) and cal.left_K.shape == (3, 3) and cal.R.shape == (3, 3)
+    assert cal.baseline == pytest.approx(np.linalg.norm(cal.T))
+    with pytest.raises(IndexError):
+        capture.read(10)
+
+
+def test_detect_against_ground_truth(model, approach_capture):
+    capture = aerograsp.read_capture(str(approach_capture))
+    truth, centre = read_ground_truth(approach_capture)
+    detector = aerograsp.Detector([model], capture.calibration)
+    clear = found = 0
+    errors = []
+    for i, name in enumerate(capture.frame_names):
+        left, right = capture.read(i)
+        (d,) = detector.detect(left, right, name)
+        assert d.model == "box"
+        T, in_view, pixels = truth[name]
+        # Clearly visible: unoccluded and at least 3500 object pixels (the far end of the approach,
+        # 1 m away at 640x360, shows the box in about 2500 pixels and is found in some frames).
+        if not in_view or pixels < 3500:
+            continue
+        clear += 1
+        if not d.found:
+            continue
+        found += 1
+        assert d.camera_from_object.shape == (4, 4)
+        assert d.rotation_std_deg > 0 and d.translation_std_m > 0 and d.inliers >= 8
+        assert d.to_dict(name)["found"]
+        errors.append(pose_errors(d.camera_from_object, T, centre))
+    print("found %d of %d clear frames; centre mm, rotation deg:" % (found, clear), errors)
+    assert clear >= 6 and found == clear
+    assert max(e[0] for e in errors) < 10
+    assert max(e[1] for e in errors) < 2
+
+
+def test_detect_grey_and_reset(model, approach_capture):
+    capture = aerograsp.read_capture(str(approach_capture))
+    left, right = capture.read(2)
+    detector = aerograsp.Detector([model], capture.calibration, {"detect.match_ratio": 0.9})
+    to_grey = lambda im: im if im.ndim == 2 else im.mean(axis=2).astype(np.uint8)
+    (d,) = detector.detect(to_grey(left), to_grey(right))
+    detector.reset()
+    (again,) = detector.detect(left, right)
+    assert d.found and again.found
+    for g in again.grasps:
+        assert g.camera_from_grasp.shape == (4, 4) and g.joints_deg.shape == (3,)
+    with pytest.raises(ValueError):
+        detector.detect(left.astype(np.float32), right)
