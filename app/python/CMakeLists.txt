@@ -2,7 +2,8 @@
 # the compiled _aerograsp, so `PYTHONPATH=build/python python3 -c "import aerograsp"` works.
 # Its tests (app/python/tests, pytest) run as the ctest `python_test`.
 include(GNUInstallDirs)
-pybind11_add_module(_aerograsp aerograsp_module.cc)
+# NO_EXTRAS: no link-time optimisation (a 16 s serial link here for a thin wrapper).
+pybind11_add_module(_aerograsp NO_EXTRAS aerograsp_module.cc)
 target_link_libraries(_aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling
   aerograsp_grasp)
 target_include_directories(_aerograsp PRIVATE ${PROJECT_SOURCE_DIR})

@@ -103,7 +103,7 @@ py::array View(const T* data, std::vector<py::ssize_t> shape, std::vector<py::ss
 }
 
 // A numpy array sharing a cv::Mat's buffer (the Mat's reference count keeps it alive).
-py::array MatToArray(const cv::Mat& mat) {
+py::array MatToArray(const cv::Mat& mat, bool writeable = true) {
   if (mat.depth() != CV_8U && mat.depth() != CV_32F && mat.depth() != CV_64F) {
     throw Error("cannot convert an OpenCV matrix of depth " + std::to_string(mat.depth()));
   }
@@ -120,7 +120,11 @@ py::array MatToArray(const cv::Mat& mat) {
   const py::dtype dtype = mat.depth() == CV_8U    ? py::dtype::of<uint8_t>()
                           : mat.depth() == CV_32F ? py::dtype::of<float>()
                                                   : py::dtype::of<double>();
-  return py::array(dtype, shape, strides, held->data, owner);
+  py::array a(dtype, shape, strides, held->data, owner);
+  if (!writeable) {
+    py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  }
+  return a;
 }
 
 // A uint8 image (H x W grey or H x W x 3 BGR) as a cv::Mat on the array's buffer (no copy when
@@ -287,6 +291,7 @@ class PyDetector {
     FrameDetections result;
     {
       py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);  // A Detector serves one stream at a time.
       result = detector_->Process(name, l, r);
     }
     last_rectify_ms_ = result.rectify_ms;
@@ -294,12 +299,18 @@ class PyDetector {
     return std::move(result.detections);
   }
 
+  void Reset() {
+    py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(mutex_);
+    detector_->Reset();
+  }
   Detector& detector() { return *detector_; }
   double last_frame_ms() const { return last_frame_ms_; }
   double last_rectify_ms() const { return last_rectify_ms_; }
 
  private:
   std::unique_ptr<Detector> detector_;
+  std::mutex mutex_;
   double last_frame_ms_ = 0, last_rectify_ms_ = 0;
 };
 
@@ -466,8 +477,9 @@ PYBIND11_MODULE(_aerograsp, m) {
           },
           "Observations per point, (N,) uint32.")
       .def_property_readonly(
-          "descriptors", [](const Model& model) { return MatToArray(model.descriptors); },
-          "Descriptors, one per row: (M, bytes) uint8 for binary types, (M, n) float32 otherwise.")
+          "descriptors", [](const Model& model) { return MatToArray(model.descriptors, false); },
+          "Descriptors, one per row: (M, bytes) uint8 for binary types, (M, n) float32 otherwise "
+          "(a read-only view).")
       .def_property_readonly(
           "descriptor_point",
           [](py::object self) {
@@ -557,6 +569,10 @@ PYBIND11_MODULE(_aerograsp, m) {
                              "The capture's path.")
       .def_property_readonly("format", [](const PyCapture& c) { return c.capture->format(); },
                              "Layout and calibration source, e.g. 'folders'.")
+      .def_property_readonly("layout", [](const PyCapture& c) { return c.capture->layout(); },
+                             "Image layout: 'folders', 'flat-pairs', 'side-by-side', 'euroc', ...")
+      .def_property_readonly("has_masks", [](const PyCapture& c) { return c.capture->has_masks(); },
+                             "Whether any image has a mask (see read_masks).")
       .def_property_readonly("warnings", [](const PyCapture& c) { return c.capture->warnings(); },
                              "Warnings from opening it (e.g. incomplete masks).")
       .def_property_readonly(
@@ -583,6 +599,25 @@ PYBIND11_MODULE(_aerograsp, m) {
           },
           py::arg("i"),
           "Frame i as (left, right) uint8 arrays as stored: H x W grey or H x W x 3 BGR.")
+      .def(
+          "read_masks",
+          [](const PyCapture& c, py::ssize_t i) {
+            const py::ssize_t n = static_cast<py::ssize_t>(c.capture->size());
+            if (i < 0) i += n;
+            if (i < 0 || i >= n) throw py::index_error("frame index out of range");
+            StereoFrame frame;
+            {
+              py::gil_scoped_release release;
+              frame = c.capture->Read(static_cast<size_t>(i));
+            }
+            auto mask = [](const cv::Mat& m) {
+              return m.empty() ? py::object(py::none()) : py::object(MatToArray(m));
+            };
+            return py::make_tuple(mask(frame.left_mask), mask(frame.right_mask));
+          },
+          py::arg("i"),
+          "Frame i's masks (left, right): H x W uint8, 0 = ignore the pixel; None for an image "
+          "without one.")
       .def("__repr__", [](const PyCapture& c) {
         return "<Capture " + c.capture->path() + ": " + std::to_string(c.capture->size()) +
                " frames, " + c.capture->format() + ">";
@@ -656,7 +691,7 @@ PYBIND11_MODULE(_aerograsp, m) {
       .def("detect", &PyDetector::Detect, py::arg("left"), py::arg("right"), py::arg("name") = "",
            "Detects every model in a stereo pair (uint8 H x W grey or H x W x 3 BGR, the "
            "calibration's size); one Detection per model, in model order. Releases the GIL.")
-      .def("reset", [](PyDetector& d) { d.detector().Reset(); },
+      .def("reset", &PyDetector::Reset,
            "Forgets the search windows (the next frame is searched in full).")
       .def_property_readonly("last_frame_ms", &PyDetector::last_frame_ms,
                              "Time of the last detect(), ms.")

@@ -143,12 +143,20 @@ class Capture:
     @property
     def format(self) -> str: ...
     @property
+    def layout(self) -> str: ...
+    @property
+    def has_masks(self) -> bool: ...
+    @property
     def warnings(self) -> list[str]: ...
     @property
     def frame_names(self) -> list[str]: ...
     def __len__(self) -> int: ...
     def read(self, i: int) -> Tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
         """Frame i as (left, right): H x W grey or H x W x 3 BGR uint8."""
+    def read_masks(
+        self, i: int
+    ) -> Tuple[Optional[npt.NDArray[np.uint8]], Optional[npt.NDArray[np.uint8]]]:
+        """Frame i's masks (0 = ignore the pixel); None for an image without one."""
 
 def read_capture(path: str, options: Optional[Options] = None) -> Capture:
     """Opens a capture folder or video. options: capture.* names."""

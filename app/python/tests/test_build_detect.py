@@ -48,6 +48,8 @@ def test_capture(approach_capture):
     cal = capture.calibration
     assert cal.left_size == (640, 360) and cal.left_K.shape == (3, 3) and cal.R.shape == (3, 3)
     assert cal.baseline == pytest.approx(np.linalg.norm(cal.T))
+    assert capture.layout == "folders" and not capture.has_masks
+    assert capture.read_masks(-1) == (None, None)
     with pytest.raises(IndexError):
         capture.read(10)
 
