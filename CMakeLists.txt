@@ -58,8 +58,11 @@ if(AEROGRASP_BUILD_PYTHON)
       "(apt-get install pybind11-dev python3-dev)")
   endif()
   message(STATUS "Python module: on (${Python3_EXECUTABLE}, Python ${Python3_VERSION}, pybind11 ${pybind11_VERSION})")
+elseif(_aerograsp_python_default)
+  message(STATUS "Python module: off (AEROGRASP_BUILD_PYTHON=OFF)")
 else()
-  message(STATUS "Python module: off (needs pybind11 and Python 3 with its headers; AEROGRASP_BUILD_PYTHON)")
+  message(STATUS "Python module: off (pybind11 or Python 3 with its headers not found: "
+    "apt-get install pybind11-dev python3-dev)")
 endif()
 
 add_compile_definitions(AEROGRASP_VERSION="${PROJECT_VERSION}")

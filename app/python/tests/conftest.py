@@ -4,6 +4,7 @@ import json
 import os
 import pathlib
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -48,11 +49,12 @@ def approach_capture(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def build_run(orbit_capture):
-    """The model built through aerograsp.build, and the progress calls it made."""
+    """The model built through aerograsp.build, the progress calls it made and its seconds."""
     calls = []
+    start = time.monotonic()
     model = aerograsp.build(str(orbit_capture), {"build.name": "box"},
                             progress=lambda stage, done, total: calls.append((stage, done, total)))
-    return model, calls
+    return model, calls, time.monotonic() - start
 
 
 @pytest.fixture(scope="session")

@@ -3,6 +3,7 @@ against the renderer's ground truth."""
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from conftest import pose_errors, read_ground_truth
 
 
 def test_build_reports_progress(build_run):
-    model, calls = build_run
+    model, calls, _ = build_run
     stages = [stage for stage, _, _ in calls]
     assert "features" in stages and "bundle adjustment" in stages, sorted(set(stages))
     assert all(done <= total for _, done, total in calls if total > 0)
@@ -29,15 +30,19 @@ def test_build_cancel_from_progress(orbit_capture):
         aerograsp.build(str(orbit_capture), progress=stop)
 
 
-def test_build_ctrl_c(orbit_capture):
-    # SIGINT while the build runs without the GIL: the progress hook's signal check cancels it.
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+def test_build_ctrl_c(orbit_capture, build_run):
+    # SIGINT while the build runs without the GIL: the progress hook's signal check cancels it
+    # (well before the build would have ended).
+    full_seconds = build_run[2]
+    timer = threading.Timer(0.2 * full_seconds, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.monotonic()
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             aerograsp.build(str(orbit_capture))
     finally:
         timer.cancel()
+    assert time.monotonic() - start < 0.6 * full_seconds
 
 
 def test_capture(approach_capture):
@@ -83,16 +88,25 @@ def test_detect_against_ground_truth(model, approach_capture):
     assert max(e[1] for e in errors) < 2
 
 
-def test_detect_grey_and_reset(model, approach_capture):
+def test_detect_grey_grasps_and_reset(model_file, approach_capture):
     capture = aerograsp.read_capture(str(approach_capture))
-    left, right = capture.read(2)
-    detector = aerograsp.Detector([model], capture.calibration, {"detect.match_ratio": 0.9})
+    left, right = capture.read(5)
+    with_grasp = aerograsp.Model.read(str(model_file))
+    grasp = with_grasp.add_grasp("top", position=[0, 0, 0.07], approach=[0, 0, -1])
+    detector = aerograsp.Detector([with_grasp], capture.calibration, {"detect.match_ratio": 0.9})
     to_grey = lambda im: im if im.ndim == 2 else im.mean(axis=2).astype(np.uint8)
     (d,) = detector.detect(to_grey(left), to_grey(right))
     detector.reset()
     (again,) = detector.detect(left, right)
     assert d.found and again.found
-    for g in again.grasps:
-        assert g.camera_from_grasp.shape == (4, 4) and g.joints_deg.shape == (3,)
+    (g,) = again.grasps
+    assert g.name == "top"
+    assert np.allclose(g.camera_from_grasp, again.camera_from_object @ grasp.object_from_grasp)
+    assert g.arm_from_grasp.shape == (4, 4) and g.joints_deg.shape == (3,)
+    assert isinstance(g.reachable, bool) and (g.reachable or g.reason)
+    line = again.to_dict("000005.png")
+    assert line["grasps"][0]["name"] == "top" and len(line["grasps"][0]["joints_deg"]) == 3
     with pytest.raises(ValueError):
         detector.detect(left.astype(np.float32), right)
+    with pytest.raises(aerograsp.Error):  # Not the calibration's image size.
+        detector.detect(left[:100], right[:100])
