@@ -4,6 +4,8 @@
 // Errors: aerograsp::Error -> aerograsp.Error (RuntimeError), UsageError -> aerograsp.UsageError
 // (Error and ValueError), CancelledError -> KeyboardInterrupt; messages are the CLI's.
 // Options are dicts of the OptionRegistry's names, applied as a JSON config file is.
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <memory>
 #include <mutex>
@@ -157,7 +159,7 @@ Eigen::Matrix3d KMatrix(const CameraIntrinsics& c) { return ToEigen(c.K()); }
 // ---- progress and cancellation ---------------------------------------------------------------
 
 // Forwards BuildModel's progress to a Python callable (stage, done, total) with the GIL held, and
-// checks for Ctrl-C there. The first Python exception (KeyboardInterrupt from the signal check,
+// checks for Ctrl-C there; its messages go to the `aerograsp` logger (logging.INFO). The first Python exception (KeyboardInterrupt from the signal check,
 // or one the callable raised) cancels the build; build() raises it once BuildModel returned.
 class PyProgress : public Progress {
  public:
@@ -185,6 +187,16 @@ class PyProgress : public Progress {
       total = total_;
     }
     Call(stage, done, total);
+  }
+
+  void Message(const std::string& text) override {
+    py::gil_scoped_acquire gil;
+    try {
+      py::module_::import("logging").attr("getLogger")("aerograsp").attr("info")(text);
+    } catch (py::error_already_set& e) {
+      if (!error_) error_ = std::make_unique<py::error_already_set>(std::move(e));
+      RequestCancel();
+    }
   }
 
   // Raises the stored Python exception, if any (GIL held).
@@ -215,6 +227,50 @@ class PyProgress : public Progress {
   std::mutex mutex_;
   std::string stage_;
   size_t total_ = 0;
+};
+
+// Ctrl-C during a build on the main thread: while it runs, SIGINT also requests the build's
+// cancellation at once (workers check it between units of work), then calls Python's own handler,
+// which build() runs with PyErr_CheckSignals once BuildModel has stopped (KeyboardInterrupt).
+// Left alone when SIGINT is not Python's (ignored, default) or off the main thread.
+std::atomic<Progress*> g_sigint_target{nullptr};
+struct sigaction g_previous_sigint;
+
+void OnSigint(int sig) {
+  if (Progress* p = g_sigint_target.load()) p->RequestCancel();
+  if (g_previous_sigint.sa_flags & SA_SIGINFO) {
+    if (g_previous_sigint.sa_sigaction) g_previous_sigint.sa_sigaction(sig, nullptr, nullptr);
+  } else if (g_previous_sigint.sa_handler != SIG_DFL && g_previous_sigint.sa_handler != SIG_IGN) {
+    g_previous_sigint.sa_handler(sig);
+  }
+}
+
+class SigintCancel {
+ public:
+  explicit SigintCancel(Progress* progress) {
+    const py::module_ threading = py::module_::import("threading");
+    if (!threading.attr("current_thread")().is(threading.attr("main_thread")())) return;
+    struct sigaction current;
+    if (sigaction(SIGINT, nullptr, &current) != 0) return;
+    if (!(current.sa_flags & SA_SIGINFO) &&
+        (current.sa_handler == SIG_DFL || current.sa_handler == SIG_IGN)) {
+      return;
+    }
+    g_previous_sigint = current;
+    g_sigint_target.store(progress);
+    struct sigaction ours = current;
+    ours.sa_flags &= ~SA_SIGINFO;
+    ours.sa_handler = OnSigint;
+    installed_ = sigaction(SIGINT, &ours, nullptr) == 0;
+  }
+  ~SigintCancel() {
+    if (!installed_) return;
+    sigaction(SIGINT, &g_previous_sigint, nullptr);
+    g_sigint_target.store(nullptr);
+  }
+
+ private:
+  bool installed_ = false;
 };
 
 // ---- the Python classes ----------------------------------------------------------------------
@@ -329,11 +385,14 @@ Model Build(const std::string& capture_path, const py::object& options,
   }
   PyProgress sink(progress);
   std::optional<BuildResult> result;
+  SigintCancel sigint(&sink);
   try {
     py::gil_scoped_release release;
     const auto capture = Capture::Open(capture_path, capture_options);
+    for (const std::string& warning : capture->warnings()) sink.Message("warning: " + warning);
     result.emplace(BuildModel(*capture, build_options, &sink));
   } catch (const CancelledError&) {
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C.
     sink.RaiseIfFailed();  // The KeyboardInterrupt or the callable's own exception.
     throw;
   }
@@ -708,5 +767,6 @@ PYBIND11_MODULE(_aerograsp, m) {
         "Builds a model from a capture (BuildModel) with the GIL released. options: build.*, "
         "features.*, stereo.*, ..., capture.* names. progress(stage, done, total) is called "
         "with the GIL held; Ctrl-C or an exception it raises cancels the build and is raised. "
+        "The build's messages go to the logger 'aerograsp' (INFO). "
         "Raises Error when the capture cannot give a model, UsageError for options.");
 }

@@ -218,4 +218,5 @@ def build(
     options: Optional[Options] = None,
     progress: Optional[Callable[[str, int, int], Any]] = None,
 ) -> Model:
-    """Builds a model from a capture; Ctrl-C raises KeyboardInterrupt."""
+    """Builds a model from a capture; Ctrl-C raises KeyboardInterrupt. Messages go to the
+    logger 'aerograsp' (INFO)."""

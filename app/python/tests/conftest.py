@@ -1,6 +1,7 @@
 """Shared fixtures of the aerograsp Python tests: small captures rendered with `aerograsp synth`
 and one model built from them through aerograsp.build (once per session)."""
 import json
+import logging
 import os
 import pathlib
 import subprocess
@@ -49,12 +50,22 @@ def approach_capture(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def build_run(orbit_capture):
-    """The model built through aerograsp.build, the progress calls it made and its seconds."""
+    """The model built through aerograsp.build, the progress calls and log messages it made, and
+    its seconds."""
     calls = []
+    messages = []
+    handler = logging.Handler()
+    handler.emit = lambda record: messages.append(record.getMessage())
+    logger = logging.getLogger("aerograsp")
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
     start = time.monotonic()
-    model = aerograsp.build(str(orbit_capture), {"build.name": "box"},
-                            progress=lambda stage, done, total: calls.append((stage, done, total)))
-    return model, calls, time.monotonic() - start
+    try:
+        model = aerograsp.build(str(orbit_capture), {"build.name": "box"},
+                                progress=lambda stage, done, total: calls.append((stage, done, total)))
+    finally:
+        logger.removeHandler(handler)
+    return model, calls, time.monotonic() - start, messages
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,6 @@ against the renderer's ground truth."""
 import os
 import signal
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -13,10 +12,11 @@ from conftest import pose_errors, read_ground_truth
 
 
 def test_build_reports_progress(build_run):
-    model, calls, _ = build_run
+    model, calls, _, messages = build_run
     stages = [stage for stage, _, _ in calls]
     assert "features" in stages and "bundle adjustment" in stages, sorted(set(stages))
     assert all(done <= total for _, done, total in calls if total > 0)
+    assert any(m.startswith("scene: ") for m in messages), messages  # Logged as `aerograsp`.
 
 
 def test_build_cancel_from_progress(orbit_capture):
@@ -31,18 +31,18 @@ def test_build_cancel_from_progress(orbit_capture):
 
 
 def test_build_ctrl_c(orbit_capture, build_run):
-    # SIGINT while the build runs without the GIL: the progress hook's signal check cancels it
-    # (well before the build would have ended).
-    full_seconds = build_run[2]
-    timer = threading.Timer(0.2 * full_seconds, os.kill, (os.getpid(), signal.SIGINT))
-    start = time.monotonic()
+    # SIGINT while the build runs without the GIL cancels it through its Progress: it stops
+    # before its last stage, and build() raises KeyboardInterrupt.
+    stages = []
+    timer = threading.Timer(0.2 * build_run[2], os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            aerograsp.build(str(orbit_capture))
+            aerograsp.build(str(orbit_capture), progress=lambda stage, d, t: stages.append(stage))
     finally:
         timer.cancel()
-    assert time.monotonic() - start < 0.6 * full_seconds
+    assert stages and "model" not in stages, sorted(set(stages))
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again.
 
 
 def test_capture(approach_capture):
