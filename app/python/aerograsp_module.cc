@@ -41,12 +41,18 @@ PyObject* g_usage_error = nullptr;
 
 py::object JsonToPy(const nlohmann::json& j) {
   switch (j.type()) {
-    case nlohmann::json::value_t::null: return py::none();
-    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
-    case nlohmann::json::value_t::number_integer: return py::int_(j.get<long long>());
-    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<unsigned long long>());
-    case nlohmann::json::value_t::number_float: return py::float_(j.get<double>());
-    case nlohmann::json::value_t::string: return py::str(j.get<std::string>());
+    case nlohmann::json::value_t::null:
+      return py::none();
+    case nlohmann::json::value_t::boolean:
+      return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer:
+      return py::int_(j.get<long long>());
+    case nlohmann::json::value_t::number_unsigned:
+      return py::int_(j.get<unsigned long long>());
+    case nlohmann::json::value_t::number_float:
+      return py::float_(j.get<double>());
+    case nlohmann::json::value_t::string:
+      return py::str(j.get<std::string>());
     case nlohmann::json::value_t::array: {
       py::list list;
       for (const auto& v : j) list.append(JsonToPy(v));
@@ -57,7 +63,8 @@ py::object JsonToPy(const nlohmann::json& j) {
       for (auto it = j.begin(); it != j.end(); ++it) dict[py::str(it.key())] = JsonToPy(it.value());
       return std::move(dict);
     }
-    default: return py::none();
+    default:
+      return py::none();
   }
 }
 
@@ -158,9 +165,10 @@ Eigen::Matrix3d KMatrix(const CameraIntrinsics& c) { return ToEigen(c.K()); }
 
 // ---- progress and cancellation ---------------------------------------------------------------
 
-// Forwards BuildModel's progress to a Python callable (stage, done, total) with the GIL held, and
-// checks for Ctrl-C there; its messages go to the `aerograsp` logger (logging.INFO). The first Python exception (KeyboardInterrupt from the signal check,
-// or one the callable raised) cancels the build; build() raises it once BuildModel returned.
+// Forwards BuildModel's progress to a Python callable (stage, done, total) with the GIL held and
+// checks for Ctrl-C there (see also SigintCancel); its messages go to the `aerograsp` logger
+// (logging.INFO). The first Python exception (KeyboardInterrupt from the signal check, or one the
+// callable or the logger raised) cancels the build; build() raises it once BuildModel returned.
 class PyProgress : public Progress {
  public:
   explicit PyProgress(py::object callback) : callback_(std::move(callback)) {}
@@ -253,7 +261,8 @@ class SigintCancel {
     struct sigaction current;
     if (sigaction(SIGINT, nullptr, &current) != 0) return;
     if (!(current.sa_flags & SA_SIGINFO) &&
-        (current.sa_handler == SIG_DFL || current.sa_handler == SIG_IGN)) {
+        (current.sa_handler == SIG_DFL || current.sa_handler == SIG_IGN ||
+         current.sa_handler == OnSigint)) {  // OnSigint: a build inside a build's callable.
       return;
     }
     g_previous_sigint = current;
@@ -454,23 +463,28 @@ PYBIND11_MODULE(_aerograsp, m) {
                   py::call_guard<py::gil_scoped_release>(),
                   "Reads an aerograsp calibration.yaml. Raises Error naming the file.")
       .def_property_readonly(
-          "left_size", [](const StereoCalibration& c) { return py::make_tuple(c.left.width, c.left.height); },
+          "left_size",
+          [](const StereoCalibration& c) { return py::make_tuple(c.left.width, c.left.height); },
           "Left image size (width, height), px.")
       .def_property_readonly(
-          "right_size", [](const StereoCalibration& c) { return py::make_tuple(c.right.width, c.right.height); },
+          "right_size",
+          [](const StereoCalibration& c) { return py::make_tuple(c.right.width, c.right.height); },
           "Right image size (width, height), px.")
-      .def_property_readonly("left_K", [](const StereoCalibration& c) { return KMatrix(c.left); },
-                             "Left camera matrix (3x3).")
-      .def_property_readonly("right_K", [](const StereoCalibration& c) { return KMatrix(c.right); },
-                             "Right camera matrix (3x3).")
+      .def_property_readonly(
+          "left_K", [](const StereoCalibration& c) { return KMatrix(c.left); },
+          "Left camera matrix (3x3).")
+      .def_property_readonly(
+          "right_K", [](const StereoCalibration& c) { return KMatrix(c.right); },
+          "Right camera matrix (3x3).")
       .def_property_readonly(
           "left_distortion", [](const StereoCalibration& c) { return c.left.distortion; },
           "Left distortion, OpenCV order k1 k2 p1 p2 [k3 [k4 k5 k6]] (may be empty).")
       .def_property_readonly(
           "right_distortion", [](const StereoCalibration& c) { return c.right.distortion; },
           "Right distortion, OpenCV order (may be empty).")
-      .def_property_readonly("R", [](const StereoCalibration& c) { return ToEigen(c.right_from_left_R); },
-                             "Rotation right_from_left (3x3).")
+      .def_property_readonly(
+          "R", [](const StereoCalibration& c) { return ToEigen(c.right_from_left_R); },
+          "Rotation right_from_left (3x3).")
       .def_property_readonly(
           "T",
           [](const StereoCalibration& c) {
@@ -550,7 +564,9 @@ PYBIND11_MODULE(_aerograsp, m) {
           "The point each descriptor row belongs to, (M,) uint32.")
       .def_property_readonly(
           "feature_type",
-          [](const Model& model) { return model.features.detector + "+" + model.features.descriptor; },
+          [](const Model& model) {
+            return model.features.detector + "+" + model.features.descriptor;
+          },
           "Feature type DETECTOR+DESCRIPTOR, e.g. 'orb+orb'.")
       .def_property_readonly(
           "bbox",
@@ -595,14 +611,16 @@ PYBIND11_MODULE(_aerograsp, m) {
       .def_readonly("capture_path", &Model::capture_path, "The capture it was built from.")
       .def_readonly("tool_version", &Model::tool_version, "aerograsp version that built it.")
       .def_readonly("created_utc", &Model::created_utc, "Creation time, ISO 8601.")
-      .def("summary", [](const Model& model) { return JsonToPy(ModelSummary(model)); },
-           "The summary `aerograsp info` prints, as a dict.")
+      .def(
+          "summary", [](const Model& model) { return JsonToPy(ModelSummary(model)); },
+          "The summary `aerograsp info` prints, as a dict.")
       .def(
           "add_grasp",
           [](Model& model, const std::string& name, const Eigen::Vector3d& position,
              const Eigen::Vector3d& approach, const Eigen::Vector3d& closing, double width,
              double approach_distance) {
-            AddGrasp(&model, MakeGrasp(name, position, approach, closing, width, approach_distance));
+            AddGrasp(&model,
+                     MakeGrasp(name, position, approach, closing, width, approach_distance));
             return model.grasps.back();
           },
           py::arg("name"), py::arg("position"), py::arg("approach"),
@@ -610,8 +628,9 @@ PYBIND11_MODULE(_aerograsp, m) {
           py::arg("approach_distance") = 0.1,
           "Adds a grasp (as `aerograsp grasp add`: axes normalised, closing made orthogonal) and "
           "returns it. Raises Error for a taken name or an invalid grasp. Call write() to save.")
-      .def("remove_grasp", [](Model& model, const std::string& name) { RemoveGrasp(&model, name); },
-           py::arg("name"), "Removes the grasp called name; raises Error listing the grasps.")
+      .def(
+          "remove_grasp", [](Model& model, const std::string& name) { RemoveGrasp(&model, name); },
+          py::arg("name"), "Removes the grasp called name; raises Error listing the grasps.")
       .def("__len__", &Model::num_points, "Number of points.")
       .def("__repr__", [](const Model& model) {
         return "<Model " + model.name + ": " + std::to_string(model.num_points()) + " points, " +
@@ -621,28 +640,34 @@ PYBIND11_MODULE(_aerograsp, m) {
 
   // ---- Capture ----
   py::class_<PyCapture>(m, "Capture", "An opened stereo capture (any layout the CLI reads).")
-      .def_property_readonly("calibration",
-                             [](const PyCapture& c) { return c.capture->calibration(); },
-                             "The capture's StereoCalibration.")
-      .def_property_readonly("path", [](const PyCapture& c) { return c.capture->path(); },
-                             "The capture's path.")
-      .def_property_readonly("format", [](const PyCapture& c) { return c.capture->format(); },
-                             "Layout and calibration source, e.g. 'folders'.")
-      .def_property_readonly("layout", [](const PyCapture& c) { return c.capture->layout(); },
-                             "Image layout: 'folders', 'flat-pairs', 'side-by-side', 'euroc', ...")
-      .def_property_readonly("has_masks", [](const PyCapture& c) { return c.capture->has_masks(); },
-                             "Whether any image has a mask (see read_masks).")
-      .def_property_readonly("warnings", [](const PyCapture& c) { return c.capture->warnings(); },
-                             "Warnings from opening it (e.g. incomplete masks).")
+      .def_property_readonly(
+          "calibration", [](const PyCapture& c) { return c.capture->calibration(); },
+          "The capture's StereoCalibration.")
+      .def_property_readonly(
+          "path", [](const PyCapture& c) { return c.capture->path(); }, "The capture's path.")
+      .def_property_readonly(
+          "format", [](const PyCapture& c) { return c.capture->format(); },
+          "Layout and calibration source, e.g. 'folders'.")
+      .def_property_readonly(
+          "layout", [](const PyCapture& c) { return c.capture->layout(); },
+          "Image layout: 'folders', 'flat-pairs', 'side-by-side', 'euroc', ...")
+      .def_property_readonly(
+          "has_masks", [](const PyCapture& c) { return c.capture->has_masks(); },
+          "Whether any image has a mask (see read_masks).")
+      .def_property_readonly(
+          "warnings", [](const PyCapture& c) { return c.capture->warnings(); },
+          "Warnings from opening it (e.g. incomplete masks).")
       .def_property_readonly(
           "frame_names",
           [](const PyCapture& c) {
             std::vector<std::string> names;
-            for (size_t i = 0; i < c.capture->size(); ++i) names.push_back(c.capture->frame_name(i));
+            for (size_t i = 0; i < c.capture->size(); ++i)
+              names.push_back(c.capture->frame_name(i));
             return names;
           },
           "Frame names, e.g. ['000000.png', ...].")
-      .def("__len__", [](const PyCapture& c) { return c.capture->size(); }, "Number of frames.")
+      .def(
+          "__len__", [](const PyCapture& c) { return c.capture->size(); }, "Number of frames.")
       .def(
           "read",
           [](const PyCapture& c, py::ssize_t i) {
@@ -699,10 +724,12 @@ PYBIND11_MODULE(_aerograsp, m) {
             return Eigen::Vector3d(g.arm.theta1_rad, g.arm.theta2_rad, g.arm.theta3_rad) * kDeg;
           },
           "Arm joint angles theta1..3 for the grasp position, degrees.")
-      .def_property_readonly("reachable", [](const GraspDetection& g) { return g.arm.reachable; },
-                             "Within reach and every joint limit.")
-      .def_property_readonly("reason", [](const GraspDetection& g) { return g.arm.reason; },
-                             "Why not reachable ('' when reachable).")
+      .def_property_readonly(
+          "reachable", [](const GraspDetection& g) { return g.arm.reachable; },
+          "Within reach and every joint limit.")
+      .def_property_readonly(
+          "reason", [](const GraspDetection& g) { return g.arm.reason; },
+          "Why not reachable ('' when reachable).")
       .def("__repr__", [](const GraspDetection& g) { return "<GraspDetection " + g.name + ">"; });
 
   py::class_<Detection>(m, "Detection", "The result of one model in one frame.")
@@ -717,7 +744,8 @@ PYBIND11_MODULE(_aerograsp, m) {
       .def_readonly("translation_std_m", &Detection::translation_std_m,
                     "1-sigma uncertainty of the object origin, metres.")
       .def_readonly("inliers", &Detection::inliers, "Final inliers.")
-      .def_readonly("stereo_inliers", &Detection::stereo_inliers, "Final inliers that are stereo pairs.")
+      .def_readonly("stereo_inliers", &Detection::stereo_inliers,
+                    "Final inliers that are stereo pairs.")
       .def_readonly("ransac_inliers", &Detection::ransac_inliers, "PnP RANSAC inliers.")
       .def_readonly("matches", &Detection::matches, "Matches after the ratio test.")
       .def_readonly("candidates", &Detection::candidates, "Left keypoints in the window.")
@@ -754,13 +782,14 @@ PYBIND11_MODULE(_aerograsp, m) {
            "Forgets the search windows (the next frame is searched in full).")
       .def_property_readonly("last_frame_ms", &PyDetector::last_frame_ms,
                              "Time of the last detect(), ms.")
-      .def_property_readonly("model_names",
-                             [](PyDetector& d) {
-                               std::vector<std::string> names;
-                               for (const Model& model : d.detector().models()) names.push_back(model.name);
-                               return names;
-                             },
-                             "Names of the detector's models, in order.");
+      .def_property_readonly(
+          "model_names",
+          [](PyDetector& d) {
+            std::vector<std::string> names;
+            for (const Model& model : d.detector().models()) names.push_back(model.name);
+            return names;
+          },
+          "Names of the detector's models, in order.");
 
   m.def("build", &Build, py::arg("capture_path"), py::arg("options") = py::none(),
         py::arg("progress") = py::none(),

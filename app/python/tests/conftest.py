@@ -62,7 +62,7 @@ def build_run(orbit_capture):
     start = time.monotonic()
     try:
         model = aerograsp.build(str(orbit_capture), {"build.name": "box"},
-                                progress=lambda stage, done, total: calls.append((stage, done, total)))
+                                progress=lambda *call: calls.append(call))
     finally:
         logger.removeHandler(handler)
     return model, calls, time.monotonic() - start, messages
