@@ -45,6 +45,19 @@ def test_build_ctrl_c(orbit_capture, build_run):
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again.
 
 
+def test_build_releases_the_gil(orbit_capture):
+    # Python code keeps running while a build runs in another thread.
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(model=aerograsp.build(str(orbit_capture))))
+    worker.start()
+    spins = 0
+    while worker.is_alive():
+        spins += 1
+    worker.join()
+    # Millions of spins in the seconds it takes; tens of thousands only if the GIL were held.
+    assert len(result["model"]) > 300 and spins > 200000, spins
+
+
 def test_capture(approach_capture):
     capture = aerograsp.read_capture(str(approach_capture))
     assert len(capture) == 10 and capture.frame_names[0] == "000000.png"
