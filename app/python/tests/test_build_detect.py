@@ -48,7 +48,8 @@ def test_build_ctrl_c(orbit_capture, build_run):
 def test_build_releases_the_gil(orbit_capture):
     # Python code keeps running while a build runs in another thread.
     result = {}
-    worker = threading.Thread(target=lambda: result.update(model=aerograsp.build(str(orbit_capture))))
+    build = lambda: result.update(model=aerograsp.build(str(orbit_capture)))
+    worker = threading.Thread(target=build)
     worker.start()
     spins = 0
     while worker.is_alive():
