@@ -14,6 +14,20 @@ option(AEROGRASP_BUILD_TESTS "Build the tests" ON)
 option(AEROGRASP_BUILD_GUI "Build the Qt+VTK studio and viewer" ON)
 option(AEROGRASP_WITH_SURF "Build the SURF detector/descriptor (patent-encumbered in some places)" ON)
 
+# Sanitizer build (CI: scripts/test_sanitized.sh), e.g. -DAEROGRASP_SANITIZE=address,undefined.
+# Compiles and links every project target with -fsanitize=<list>; undefined behaviour is fatal.
+set(AEROGRASP_SANITIZE "" CACHE STRING
+  "Comma-separated -fsanitize= list for every target (empty: none), e.g. address,undefined")
+if(AEROGRASP_SANITIZE)
+  set(AEROGRASP_SANITIZE_FLAGS -fsanitize=${AEROGRASP_SANITIZE} -fno-omit-frame-pointer)
+  if(AEROGRASP_SANITIZE MATCHES "undefined")
+    list(APPEND AEROGRASP_SANITIZE_FLAGS -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${AEROGRASP_SANITIZE_FLAGS})
+  add_link_options(-fsanitize=${AEROGRASP_SANITIZE})
+  message(STATUS "aerograsp: sanitizers ${AEROGRASP_SANITIZE}")
+endif()
+
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})

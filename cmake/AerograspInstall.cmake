@@ -16,6 +16,12 @@ set(AEROGRASP_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/aerograsp)
 set_target_properties(aerograsp_io PROPERTIES EXPORT_NAME io)
 set_target_properties(aerograsp_features PROPERTIES EXPORT_NAME features)
 set_target_properties(aerograsp_runtime PROPERTIES EXPORT_NAME runtime)
+if(AEROGRASP_SANITIZE)
+  # Sanitized static libraries need the sanitizer runtime in whatever links them.
+  foreach(lib aerograsp_io aerograsp_features aerograsp_runtime)
+    target_link_options(${lib} INTERFACE -fsanitize=${AEROGRASP_SANITIZE})
+  endforeach()
+endif()
 install(TARGETS aerograsp_io aerograsp_features aerograsp_runtime
   EXPORT aerograspTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime
