@@ -18,17 +18,22 @@
 #include <QApplication>
 #include <QDragEnterEvent>
 #include <QDropEvent>
+#include <QElapsedTimer>
 #include <QLabel>
 #include <QLineEdit>
 #include <QMenu>
 #include <QMimeData>
+#include <QProgressBar>
+#include <QPushButton>
 #include <QSettings>
 #include <QSurfaceFormat>
 #include <QTabWidget>
 #include <QTest>
+#include <QThread>
 #include <QUndoStack>
 
 #include "app/studio/options_form.h"
+#include "app/studio/qt_progress.h"
 #include "app/studio/studio_window.h"
 #include "io/error.h"
 #include "io/model_io.h"
@@ -345,6 +350,172 @@ TEST(Studio, CancelledBuildLeavesNoModel) {
   ASSERT_TRUE(w.WaitForBuild(60000));
   EXPECT_EQ(w.last_build_message().toStdString(), "build cancelled");
   EXPECT_FALSE(w.has_model());
+}
+
+// Repeated builds in one window session, driven through the Build tab's buttons: build, build
+// again, press Build in the very moment a build finishes, cancel a running build and build again.
+// Each build must complete and replace the model; the stage bars are those of the last build
+// only, and no progress object of an ended build is left behind. (The studio used to keep every
+// build's progress object with a connection to buildFinished that touched that build's last stage
+// bar, deleted by the next build: a use-after-free in libQt5Widgets on the second build.)
+class BuildSession {
+ public:
+  explicit BuildSession(StudioWindow* w) : w_(w) {
+    for (QPushButton* b : w->tabs()->widget(1)->findChildren<QPushButton*>()) {
+      if (b->text() == "Build") build_ = b;
+      if (b->text() == "Cancel") cancel_ = b;
+    }
+    QObject::connect(w, &StudioWindow::buildFinished, w, [this](bool ok, const QString& message) {
+      results_.push_back({ok, message.toStdString()});
+      if (build_on_finish_) {
+        build_on_finish_ = false;
+        Click(build_);  // Inside the finished signal, as early as a user could.
+        started_on_finish_ = w_->building();
+      }
+    });
+  }
+  QPushButton* build() const { return build_; }
+  QPushButton* cancel() const { return cancel_; }
+  static void Click(QPushButton* button) {
+    ASSERT_NE(button, nullptr);
+    ASSERT_TRUE(button->isVisible());
+    QTest::mouseClick(button, Qt::LeftButton);
+  }
+  // Processes events until `n` builds have finished in this session.
+  bool WaitForFinished(size_t n, int timeout_ms) {
+    return WaitUntil([&] { return results_.size() >= n; }, timeout_ms);
+  }
+  bool WaitUntil(const std::function<bool()>& done, int timeout_ms) {
+    QElapsedTimer timer;
+    timer.start();
+    while (!done()) {
+      if (timer.elapsed() > timeout_ms) return false;
+      QApplication::processEvents(QEventLoop::AllEvents, 50);
+      QThread::msleep(5);
+    }
+    QApplication::processEvents();
+    QCoreApplication::sendPostedEvents(nullptr, QEvent::DeferredDelete);
+    return true;
+  }
+  int StageBars() const {
+    return static_cast<int>(w_->tabs()->widget(1)->findChildren<QProgressBar*>().size());
+  }
+  int ProgressObjects() const { return static_cast<int>(w_->findChildren<QtProgress*>().size()); }
+
+  struct Result {
+    bool ok;
+    std::string message;
+  };
+  std::vector<Result> results_;
+  bool build_on_finish_ = false;
+  bool started_on_finish_ = false;
+
+ private:
+  StudioWindow* w_;
+  QPushButton* build_ = nullptr;
+  QPushButton* cancel_ = nullptr;
+};
+
+TEST(Studio, BuildTwiceAndThriceInOneSession) {
+  App();
+  if (!fs::exists("samples/box_orbit/calibration.yaml"))
+    GTEST_SKIP() << "samples/box_orbit missing";
+  StudioWindow w(TestSettings("rebuild"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenCapture("samples/box_orbit", &error)) << error.toStdString();
+  w.tabs()->setCurrentIndex(1);
+  QApplication::processEvents();
+  BuildSession session(&w);
+  ASSERT_NE(session.build(), nullptr);
+  ASSERT_NE(session.cancel(), nullptr);
+
+  // First build.
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(w.building());
+  ASSERT_TRUE(session.WaitForFinished(1, 240000));
+  ASSERT_TRUE(session.results_[0].ok) << session.results_[0].message;
+  ASSERT_TRUE(w.has_model());
+  const size_t built_points = w.model().num_points();
+  EXPECT_GT(built_points, 200u);
+  const int stage_bars = session.StageBars();
+  EXPECT_GT(stage_bars, 1);
+  EXPECT_LE(session.ProgressObjects(), 1);
+  // Crop the model so that the next build visibly replaces it (and clears the undo stack).
+  ASSERT_TRUE(w.CropEdit({-1, -1, 0.035}, {1, 1, 1}, &error)) << error.toStdString();
+  const size_t cropped_points = w.model().num_points();
+  ASSERT_LT(cropped_points, built_points);
+  ASSERT_EQ(w.undo_stack()->count(), 1);
+
+  // Second build; when it finishes, Build is pressed at once: the third build.
+  session.build_on_finish_ = true;
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(session.WaitForFinished(3, 480000));
+  EXPECT_TRUE(session.started_on_finish_);
+  for (size_t i = 1; i < 3; ++i) EXPECT_TRUE(session.results_[i].ok) << session.results_[i].message;
+  EXPECT_FALSE(w.building());
+  ASSERT_TRUE(w.has_model());
+  EXPECT_GT(w.model().num_points(), cropped_points);
+  EXPECT_EQ(w.scene()->num_points(), static_cast<int>(w.model().num_points()));
+  EXPECT_EQ(w.undo_stack()->count(), 0);
+  EXPECT_EQ(session.StageBars(), stage_bars);
+  EXPECT_LE(session.ProgressObjects(), 1);
+  EXPECT_TRUE(session.build()->isEnabled());
+  EXPECT_FALSE(session.cancel()->isEnabled());
+  w.RenderView();
+  Screenshot(&w, "studio_rebuilt.png");
+}
+
+TEST(Studio, CancelThenBuildAgainInOneSession) {
+  App();
+  if (!fs::exists("samples/box_orbit/calibration.yaml"))
+    GTEST_SKIP() << "samples/box_orbit missing";
+  StudioWindow w(TestSettings("cancel_rebuild"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenCapture("samples/box_orbit", &error)) << error.toStdString();
+  w.tabs()->setCurrentIndex(1);
+  QApplication::processEvents();
+  BuildSession session(&w);
+
+  // A build cancelled with the Cancel button once its first stage runs.
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(session.WaitUntil([&] { return session.StageBars() > 0 || !w.building(); }, 60000));
+  ASSERT_TRUE(session.cancel()->isEnabled());
+  BuildSession::Click(session.cancel());
+  ASSERT_TRUE(session.WaitForFinished(1, 120000));
+  EXPECT_FALSE(session.results_[0].ok);
+  EXPECT_EQ(session.results_[0].message, "build cancelled");
+  EXPECT_FALSE(w.has_model());
+  EXPECT_LE(session.ProgressObjects(), 1);
+  // Cancel where it sits, now disabled: nothing happens.
+  EXPECT_FALSE(session.cancel()->isEnabled());
+  BuildSession::Click(session.cancel());
+  QApplication::processEvents();
+
+  // Build again: it completes and its stage bars replace the cancelled build's.
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(session.WaitForFinished(2, 240000));
+  ASSERT_TRUE(session.results_[1].ok) << session.results_[1].message;
+  ASSERT_TRUE(w.has_model());
+  EXPECT_GT(w.model().num_points(), 200u);
+  const int stage_bars = session.StageBars();
+  EXPECT_GT(stage_bars, 1);
+  EXPECT_LE(session.ProgressObjects(), 1);
+
+  // Cancel a build of a window that has a model: the model stays; then a last build.
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(w.building());
+  BuildSession::Click(session.cancel());
+  ASSERT_TRUE(session.WaitForFinished(3, 120000));
+  EXPECT_EQ(session.results_[2].message, "build cancelled");
+  EXPECT_TRUE(w.has_model());
+  BuildSession::Click(session.build());
+  ASSERT_TRUE(session.WaitForFinished(4, 240000));
+  ASSERT_TRUE(session.results_[3].ok) << session.results_[3].message;
+  EXPECT_EQ(session.StageBars(), stage_bars);
+  EXPECT_LE(session.ProgressObjects(), 1);
+  EXPECT_EQ(w.scene()->num_points(), static_cast<int>(w.model().num_points()));
 }
 
 // A model whose points cover the five visible faces of the synth box (0.16 x 0.10 x 0.07 m).

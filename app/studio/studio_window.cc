@@ -283,6 +283,9 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
 }
 
 StudioWindow::~StudioWindow() {
+  // The undo stack is a child QObject, destroyed by ~QWidget after this window's members: its
+  // cleanChanged on destruction must not reach UpdateTitle then.
+  disconnect(undo_, nullptr, this, nullptr);
   if (build_worker_ && build_worker_->thread) {
     if (build_progress_) build_progress_->RequestCancel();
     build_worker_->thread->wait();
@@ -875,13 +878,15 @@ bool StudioWindow::StartBuild(QString* error) {
     delete item->widget();
     delete item;
   }
+  // One progress object per build, deleted when the build ends (OnBuildDone): its connections
+  // end with it and never reach the stage bars of a later build.
   build_progress_ = new QtProgress(this);
-  auto current_bar = std::make_shared<QProgressBar*>(nullptr);
+  stage_bar_ = nullptr;
   connect(build_progress_, &QtProgress::stageBegun, this,
-          [this, current_bar](const QString& stage, qulonglong total) {
-            if (*current_bar) {
-              (*current_bar)->setRange(0, 1);
-              (*current_bar)->setValue(1);
+          [this](const QString& stage, qulonglong total) {
+            if (stage_bar_) {
+              stage_bar_->setRange(0, 1);
+              stage_bar_->setValue(1);
             }
             auto* row = new QWidget;
             auto* h = new QHBoxLayout(row);
@@ -893,19 +898,13 @@ bool StudioWindow::StartBuild(QString* error) {
             h->addWidget(label);
             h->addWidget(bar, 1);
             stage_layout_->addWidget(row);
-            *current_bar = bar;
+            stage_bar_ = bar;
             Log("[" + stage + "]");
           });
-  connect(build_progress_, &QtProgress::advanced, this, [current_bar](qulonglong done) {
-    if (*current_bar) (*current_bar)->setValue(static_cast<int>(done));
+  connect(build_progress_, &QtProgress::advanced, this, [this](qulonglong done) {
+    if (stage_bar_) stage_bar_->setValue(static_cast<int>(done));
   });
   connect(build_progress_, &QtProgress::message, this, [this](const QString& m) { Log(m); });
-  connect(this, &StudioWindow::buildFinished, build_progress_, [current_bar] {
-    if (*current_bar && (*current_bar)->maximum() == 0) {
-      (*current_bar)->setRange(0, 1);
-      (*current_bar)->setValue(1);
-    }
-  });
 
   build_worker_ = std::make_unique<Worker>();
   Worker* worker = build_worker_.get();
@@ -942,6 +941,14 @@ void StudioWindow::OnBuildDone() {
   std::unique_ptr<Worker> worker = std::move(build_worker_);
   worker->thread->wait();
   worker->thread->deleteLater();
+  // The worker has ended and its progress signals were delivered before QThread::finished (same
+  // queue): the build's progress object goes, and its connections with it.
+  delete build_progress_;
+  build_progress_ = nullptr;
+  if (stage_bar_ && stage_bar_->maximum() == 0) {  // A stage without a count: mark it done.
+    stage_bar_->setRange(0, 1);
+    stage_bar_->setValue(1);
+  }
   build_button_->setEnabled(true);
   cancel_button_->setEnabled(false);
   bool ok = false;

@@ -38,6 +38,7 @@
 #include <vector>
 
 #include <QMainWindow>
+#include <QPointer>
 #include <QString>
 #include <QStringList>
 
@@ -50,6 +51,7 @@
 class QLabel;
 class QListWidget;
 class QPlainTextEdit;
+class QProgressBar;
 class QPushButton;
 class QTabWidget;
 class QTableWidget;
@@ -266,7 +268,8 @@ class StudioWindow : public QMainWindow {
 
   struct Worker;
   std::unique_ptr<Worker> build_worker_;
-  QtProgress* build_progress_ = nullptr;
+  QtProgress* build_progress_ = nullptr;  // The running build's; deleted when it ends.
+  QPointer<QProgressBar> stage_bar_;      // The running (or last) stage's bar.
   QString last_build_message_;
 
   struct VerifyFrame {
