@@ -18,7 +18,8 @@ if [ ! -f build-asan/build.ninja ]; then
     -DAEROGRASP_BUILD_GUI=ON -DAEROGRASP_BUILD_TESTS=ON
 fi
 ninja -C build-asan -j "${AEROGRASP_JOBS:-$(nproc)}"
-export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=1:print_stacktrace=1:strict_string_checks=1:detect_stack_use_after_return=0:check_initialization_order=1:${ASAN_OPTIONS:-}"
+# No strict_string_checks: libxkbcommon-x11 strndup()s unterminated buffers (legal) at Qt start.
+export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=1:print_stacktrace=1:detect_stack_use_after_return=0:check_initialization_order=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:report_error_type=1:${UBSAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=${root}/scripts/sanitizer/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 cd build-asan
