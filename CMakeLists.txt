@@ -18,6 +18,20 @@ if(AEROGRASP_BUILD_FUZZERS AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "AEROGRASP_BUILD_FUZZERS needs clang (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
 endif()
 
+# Sanitizer build (CI: scripts/test_sanitized.sh), e.g. -DAEROGRASP_SANITIZE=address,undefined.
+# Compiles and links every project target with -fsanitize=<list>; undefined behaviour is fatal.
+set(AEROGRASP_SANITIZE "" CACHE STRING
+  "Comma-separated -fsanitize= list for every target (empty: none), e.g. address,undefined")
+if(AEROGRASP_SANITIZE)
+  set(AEROGRASP_SANITIZE_FLAGS -fsanitize=${AEROGRASP_SANITIZE} -fno-omit-frame-pointer)
+  if(AEROGRASP_SANITIZE MATCHES "undefined")
+    list(APPEND AEROGRASP_SANITIZE_FLAGS -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${AEROGRASP_SANITIZE_FLAGS})
+  add_link_options(-fsanitize=${AEROGRASP_SANITIZE})
+  message(STATUS "aerograsp: sanitizers ${AEROGRASP_SANITIZE}")
+endif()
+
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
