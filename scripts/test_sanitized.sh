@@ -4,7 +4,8 @@
 # The tests that run the `aerograsp` binary run the sanitized one. Extra arguments go to ctest,
 # e.g. `scripts/test_sanitized.sh -R studio`. Leak reports from the system libraries (Qt, VTK,
 # Mesa, fontconfig, ...) are suppressed by scripts/sanitizer/lsan.supp; leaks with a project
-# frame on the stack still fail the test.
+# frame on the stack still fail the test. The Python module is left out: an instrumented extension
+# cannot be loaded into the uninstrumented system interpreter.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -15,7 +16,7 @@ if [ ! -f build-asan/build.ninja ]; then
     -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
     -DAEROGRASP_SANITIZE=address,undefined \
-    -DAEROGRASP_BUILD_GUI=ON -DAEROGRASP_BUILD_TESTS=ON
+    -DAEROGRASP_BUILD_GUI=ON -DAEROGRASP_BUILD_TESTS=ON -DAEROGRASP_BUILD_PYTHON=OFF
 fi
 ninja -C build-asan -j "${AEROGRASP_JOBS:-$(nproc)}"
 # No strict_string_checks: libxkbcommon-x11 strndup()s unterminated buffers (legal) at Qt start.
