@@ -7,7 +7,7 @@ find_package(VTK 9 REQUIRED COMPONENTS
   RenderingLabel RenderingOpenGL2 IOImage)
 
 aerograsp_add_library(NAME aerograsp_viewer
-  SRCS scene.cc grasp_handle.cc coverage_sphere.cc
+  SRCS scene.cc grasp_handle.cc coverage_sphere.cc scale_bar.cc
   PUBLIC_LINK aerograsp_grasp aerograsp_modeling ${VTK_LIBRARIES}
 )
 vtk_module_autoinit(TARGETS aerograsp_viewer MODULES ${VTK_LIBRARIES})

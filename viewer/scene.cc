@@ -58,9 +58,21 @@ std::array<uint8_t, 3> CountColor(double t) {
 
 ModelScene::ModelScene() {
   renderer_ = vtkSmartPointer<vtkRenderer>::New();
-  renderer_->SetBackground(0.16, 0.17, 0.20);
-  renderer_->SetBackground2(0.05, 0.05, 0.07);
+  renderer_->SetBackground(BackgroundBottom().data());
+  renderer_->SetBackground2(BackgroundTop().data());
   renderer_->GradientBackgroundOn();
+  scale_bar_ = std::make_unique<ScaleBar>();
+  scale_bar_->Attach(renderer_);
+  observation_legend_ = vtkSmartPointer<vtkScalarBarActor>::New();
+  observation_legend_->SetTitle("views per point");
+  observation_legend_->SetNumberOfLabels(4);
+  observation_legend_->SetMaximumWidthInPixels(90);
+  observation_legend_->SetMaximumHeightInPixels(260);
+  observation_legend_->SetPosition(0.9, 0.1);
+  observation_legend_->GetTitleTextProperty()->SetFontSize(14);
+  observation_legend_->GetLabelTextProperty()->SetFontSize(12);
+  observation_legend_->PickableOff();
+  observation_legend_->SetVisibility(false);
   points_data_ = vtkSmartPointer<vtkPolyData>::New();
   points_actor_ = ActorFor(points_data_);
   points_actor_->GetProperty()->SetPointSize(point_size_);
@@ -80,6 +92,11 @@ ModelScene::ModelScene() {
 
 ModelScene::~ModelScene() = default;
 
+vtkScalarBarActor* ModelScene::observation_legend() const { return observation_legend_.Get(); }
+
+std::array<double, 3> ModelScene::BackgroundBottom() { return {0.44, 0.47, 0.52}; }
+std::array<double, 3> ModelScene::BackgroundTop() { return {0.35, 0.38, 0.44}; }
+
 vtkRenderer* ModelScene::renderer() const { return renderer_.Get(); }
 
 void ModelScene::Clear() {
@@ -92,6 +109,8 @@ void ModelScene::Clear() {
   coverage_props_.clear();
   num_points_ = 0;
   num_frustums_ = 0;
+  scale_bar_->Attach(renderer_);  // The bar outlives models.
+  observation_legend_->SetVisibility(false);
 }
 
 void ModelScene::SetModel(const Model& model) {
@@ -137,13 +156,19 @@ void ModelScene::SetModel(const Model& model) {
   bbox_actor_->PickableOff();
   renderer_->AddActor(bbox_actor_);
 
-  const double half = std::max(0.1, 1.5 * (bbox_max_ - bbox_min_).head<2>().maxCoeff());
+  // The support plane's grid: square cells of a round size (1, 2 or 5 x 10^k m), 10 to 25 across,
+  // centred on the object; the scale bar names the cell size.
+  const double wanted_half = std::max(0.1, 1.5 * (bbox_max_ - bbox_min_).head<2>().maxCoeff());
+  grid_cell_m_ = ScaleBar::RoundDown(2 * wanted_half / 10);
+  const int cells = 2 * static_cast<int>(std::ceil(wanted_half / grid_cell_m_));
+  const double half = 0.5 * cells * grid_cell_m_;
   const Eigen::Vector2d c = 0.5 * (bbox_min_ + bbox_max_).head<2>();
   auto plane = vtkSmartPointer<vtkPlaneSource>::New();
   plane->SetOrigin(c.x() - half, c.y() - half, 0);
   plane->SetPoint1(c.x() + half, c.y() - half, 0);
   plane->SetPoint2(c.x() - half, c.y() + half, 0);
-  plane->SetResolution(10, 10);
+  plane->SetResolution(cells, cells);
+  scale_bar_->SetNote("grid " + ScaleBar::Label(grid_cell_m_));
   plane->Update();
   plane_actor_ = ActorFor(plane->GetOutput());
   plane_actor_->GetProperty()->SetColor(0.45, 0.55, 0.7);
@@ -321,6 +346,21 @@ void ModelScene::UpdateColors() {
   }
   points_data_->GetPointData()->SetScalars(colors);
   points_data_->Modified();
+  // The legend of the count colouring: the same colours over 1..max_count views.
+  auto table = vtkSmartPointer<vtkLookupTable>::New();
+  table->SetNumberOfTableValues(64);
+  table->SetRange(1, std::max<uint32_t>(2, max_count));
+  for (int k = 0; k < 64; ++k) {
+    const std::array<uint8_t, 3> c = CountColor((1 + k * (max_count - 1) / 63.0) / max_count);
+    table->SetTableValue(k, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
+  }
+  table->Build();
+  observation_legend_->SetLookupTable(table);
+  const bool legend = coloring_ == PointColoring::kObservations && num_points_ > 0;
+  observation_legend_->SetVisibility(legend);
+  if (legend && !renderer_->HasViewProp(observation_legend_)) {
+    renderer_->AddViewProp(observation_legend_);
+  }
 }
 
 void ModelScene::SetColoring(PointColoring coloring) {
@@ -410,10 +450,11 @@ void ModelScene::ResetView() {
   camera->SetPosition(eye.data());
   camera->SetViewUp(0, 0, 1);
   camera->SetViewAngle(30);
-  // Fit a sphere 1.6 times the bounding box's around the centre, keeping the direction.
-  const double r = 1.6 * radius;
-  renderer_->ResetCamera(centre.x() - r, centre.x() + r, centre.y() - r, centre.y() + r,
-                         centre.z() - r, centre.z() + r);
+  // Fit the bounding box's sphere (VTK fits the sphere of the bounds), keeping the direction;
+  // then move in so the box, not its sphere, fills the view.
+  renderer_->ResetCamera(bbox_min_.x(), bbox_max_.x(), bbox_min_.y(), bbox_max_.y(), bbox_min_.z(),
+                         bbox_max_.z());
+  camera->Dolly(1.1);
   renderer_->ResetCameraClippingRange();
 }
 

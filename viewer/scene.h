@@ -20,10 +20,17 @@
 // restricted to the points actor, so frustums, planes and grippers are never picked), or -1.
 // Display coordinates are VTK's: pixels from the bottom-left corner of the render window.
 //
+// Readability: the background is a mid grey-blue gradient, on which dark and light points both
+// stand out (contrast at least 3:1 either way); points are shaded spheres. A scale bar (viewer/
+// scale_bar.h) in the lower left corner gives a round distance in mm at the focal point's depth,
+// and the observation-count colouring has its legend (views per point). ResetView frames the
+// object's box, not the camera orbit.
+//
 // The scene only builds actors; the caller owns the render window and calls Render().
 #pragma once
 
 #include <array>
+#include <memory>
 #include <vector>
 
 #include <vtkSmartPointer.h>
@@ -31,6 +38,7 @@
 
 #include "io/model.h"
 #include "modeling/grasp/grasp.h"
+#include "viewer/scale_bar.h"
 
 class vtkActor;
 class vtkAxesActor;
@@ -81,8 +89,18 @@ class ModelScene {
   vtkPolyData* coverage_sphere() const;
   vtkScalarBarActor* coverage_legend() const;
 
-  // Looks at the bounding box from the front, above (35 deg elevation), whole model in view.
+  // Looks at the bounding box from the front, above (35 deg elevation), the box filling about
+  // two thirds of the view (the modeling cameras may lie outside it).
   void ResetView();
+
+  const ScaleBar& scale_bar() const { return *scale_bar_; }
+  // Side of the support plane's grid cells, m (a round size; 0 before a model).
+  double grid_cell_m() const { return grid_cell_m_; }
+  // The observation-count legend, shown with PointColoring::kObservations only.
+  vtkScalarBarActor* observation_legend() const;
+  // The two colours of the background gradient (bottom, top), RGB 0..1.
+  static std::array<double, 3> BackgroundBottom();
+  static std::array<double, 3> BackgroundTop();
 
   // Index of the model point under display pixel (x, y), -1 when none is within a few pixels.
   int PickPoint(double display_x, double display_y) const;
@@ -117,6 +135,8 @@ class ModelScene {
   std::vector<Grasp> drawn_grasps_;
   vtkSmartPointer<vtkPolyData> coverage_sphere_;
   vtkSmartPointer<vtkScalarBarActor> coverage_legend_;
+  vtkSmartPointer<vtkScalarBarActor> observation_legend_;
+  std::unique_ptr<ScaleBar> scale_bar_;
   std::vector<vtkSmartPointer<vtkProp>> coverage_props_;  // Everything SetShowCoverage toggles.
   bool show_coverage_ = false;
 
@@ -128,6 +148,7 @@ class ModelScene {
   PointColoring coloring_ = PointColoring::kImage;
   double point_size_ = 5;
   double frustum_depth_m_ = 0.04;
+  double grid_cell_m_ = 0;
   int num_points_ = 0;
   int num_frustums_ = 0;
   void BuildFrustums();

@@ -303,3 +303,110 @@ TEST(ModelScene, DrawsTheCoverageSphereOnlyForAModelWithAReport) {
 
 }  // namespace
 }  // namespace aerograsp
+
+namespace aerograsp {
+namespace {
+
+// WCAG contrast ratio of two sRGB colours (0..1).
+double Luminance(const std::array<double, 3>& c) {
+  double l[3];
+  for (int i = 0; i < 3; ++i) {
+    l[i] = c[i] <= 0.04045 ? c[i] / 12.92 : std::pow((c[i] + 0.055) / 1.055, 2.4);
+  }
+  return 0.2126 * l[0] + 0.7152 * l[1] + 0.0722 * l[2];
+}
+double Contrast(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  const double la = Luminance(a), lb = Luminance(b);
+  return (std::max(la, lb) + 0.05) / (std::min(la, lb) + 0.05);
+}
+
+// The object first: Reset frames the box (not the camera orbit around it), its points readable
+// whatever their colour, with a scale and a legend.
+TEST(ModelScene, ResetFramesTheObjectWithAScaleBarInMillimetres) {
+  if (!HaveDisplay()) GTEST_SKIP() << "no DISPLAY: run under xvfb-run";
+  Model model = SmallModel();
+  // A ring of modeling cameras 0.5 m around the box, as in an orbit capture.
+  for (int k = 0; k < 24; ++k) {
+    const double a = 2 * M_PI * k / 24;
+    const Eigen::Vector3d eye(0.5 * std::cos(a), 0.5 * std::sin(a), 0.3);
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), (-eye).normalized())
+            .toRotationMatrix()
+            .transpose();
+    ModelingView v;
+    v.cam_from_object.setIdentity();
+    v.cam_from_object.topLeftCorner<3, 3>() = R;
+    v.cam_from_object.topRightCorner<3, 1>() = -R * eye;
+    model.views.push_back(v);
+  }
+  ModelScene scene;
+  scene.SetModel(model);
+  auto window = vtkSmartPointer<vtkRenderWindow>::New();
+  window->SetOffScreenRendering(1);
+  window->SetSize(800, 600);
+  window->AddRenderer(scene.renderer());
+  scene.ResetView();
+  window->Render();
+
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner(c & 1 ? 0.08 : -0.08, c & 2 ? 0.05 : -0.05, c & 4 ? 0.07 : 0.0);
+    const Eigen::Vector2d d = scene.WorldToDisplay(corner);
+    lo = lo.cwiseMin(d);
+    hi = hi.cwiseMax(d);
+  }
+  EXPECT_GE(lo.x(), 0);
+  EXPECT_GE(lo.y(), 0);
+  EXPECT_LE(hi.x(), 800);
+  EXPECT_LE(hi.y(), 600);
+  const double fill = std::max((hi.x() - lo.x()) / 800, (hi.y() - lo.y()) / 600);
+  EXPECT_GT(fill, 0.6) << "the box fills only " << 100 * fill << " % of the view";
+
+  // The scale bar's label is a round distance in mm and the bar is as long on screen as that
+  // distance at the focal point.
+  const ScaleBar& bar = scene.scale_bar();
+  ASSERT_GT(bar.metres(), 0);
+  EXPECT_NE(bar.label().find(" mm"), std::string::npos) << bar.label();
+  EXPECT_EQ(ScaleBar::Label(bar.metres()), bar.label());
+  vtkCamera* camera = scene.renderer()->GetActiveCamera();
+  Eigen::Vector3d focal, up, position;
+  camera->GetFocalPoint(focal.data());
+  camera->GetViewUp(up.data());
+  camera->GetPosition(position.data());
+  const Eigen::Vector3d right = (focal - position).cross(up).normalized();
+  const double on_screen =
+      (scene.WorldToDisplay(focal + bar.metres() * right) - scene.WorldToDisplay(focal)).norm();
+  EXPECT_NEAR(bar.pixels(), on_screen, 0.02 * on_screen);
+  EXPECT_DOUBLE_EQ(scene.grid_cell_m(), 0.02);  // 2 x 240 mm across / 10, rounded down.
+  EXPECT_GT(bar.pixels(), 50);
+  EXPECT_LT(bar.pixels(), 150);
+
+  // Black and white points both stand out against the background.
+  for (const auto& bg : {ModelScene::BackgroundBottom(), ModelScene::BackgroundTop()}) {
+    EXPECT_GE(Contrast(bg, {0, 0, 0}), 3.0);
+    EXPECT_GE(Contrast(bg, {1, 1, 1}), 3.0);
+  }
+  // The count colouring has its legend over 1..max views; the image colouring has none.
+  EXPECT_FALSE(scene.observation_legend()->GetVisibility());
+  scene.SetColoring(PointColoring::kObservations);
+  EXPECT_TRUE(scene.observation_legend()->GetVisibility());
+  EXPECT_DOUBLE_EQ(scene.observation_legend()->GetLookupTable()->GetRange()[1], 7);
+  window->Render();
+  scene.SetColoring(PointColoring::kImage);
+  EXPECT_FALSE(scene.observation_legend()->GetVisibility());
+}
+
+TEST(ScaleBar, RoundsToOneTwoOrFiveTimesAPowerOfTen) {
+  EXPECT_DOUBLE_EQ(ScaleBar::RoundDown(0.0734), 0.05);
+  EXPECT_DOUBLE_EQ(ScaleBar::RoundDown(0.034), 0.02);
+  EXPECT_DOUBLE_EQ(ScaleBar::RoundDown(0.0199), 0.01);
+  EXPECT_DOUBLE_EQ(ScaleBar::RoundDown(0.05), 0.05);
+  EXPECT_DOUBLE_EQ(ScaleBar::RoundDown(3.0), 2.0);
+  EXPECT_EQ(ScaleBar::Label(0.05), "50 mm");
+  EXPECT_EQ(ScaleBar::Label(0.002), "2 mm");
+  EXPECT_EQ(ScaleBar::Label(0.0005), "0.5 mm");
+  EXPECT_EQ(ScaleBar::Label(2.0), "2 m");
+}
+
+}  // namespace
+}  // namespace aerograsp
