@@ -221,8 +221,12 @@ int RunDetect(DetectState& s, CommandContext& context) {
         cv::Mat image;
         detector.rectified().RectifyLeft(frame.left, &image);
         for (size_t m = 0; m < result.detections.size(); ++m) {
-          DrawDetection(result.detections[m], detector.models()[m], detector.rectified(), &image);
+          AnnotateOptions annotate;
+          annotate.caption_row = static_cast<int>(m);
+          DrawDetection(result.detections[m], detector.models()[m], detector.rectified(), &image,
+                        annotate);
         }
+        DrawLegend(&image);
         const std::string path = (std::filesystem::path(s.annotate) /
                                   (std::filesystem::path(frame.name).stem().string() + ".jpg"))
                                      .string();

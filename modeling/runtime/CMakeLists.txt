@@ -9,6 +9,7 @@ aerograsp_add_library(NAME aerograsp_runtime
 )
 
 aerograsp_add_test(NAME runtime_arm_test SRCS arm_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_annotate_test SRCS annotate_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_stereo_features_test SRCS stereo_features_test.cc
   LINK aerograsp_runtime aerograsp_synth)
 aerograsp_add_test(NAME runtime_detector_test
