@@ -77,8 +77,7 @@ int RunInfo(const std::string& path, CommandContext& context) {
   const Eigen::Vector3d size_m = model.bbox_max_in_object - model.bbox_min_in_object;
   s << "bbox         " << 1000 * size_m.x() << " x " << 1000 * size_m.y() << " x "
     << 1000 * size_m.z() << " mm  (min " << MmText(model.bbox_min_in_object) << ", max "
-    << MmText(model.bbox_max_in_object)
-    << "; lone points left out, down to z = 0)\n";
+    << MmText(model.bbox_max_in_object) << "; lone points left out, down to z = 0)\n";
   if (model.num_points() > 0) {
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const Eigen::Vector3f& p : model.points_in_object) {

@@ -663,8 +663,7 @@ std::unique_ptr<Capture> OpenEuroc(const fs::path& root, const fs::path& mav0) {
     const int64_t lo = stamp < kMinStamp + tolerance_ns ? kMinStamp : stamp - tolerance_ns;
     const int64_t hi = stamp > kMaxStamp - tolerance_ns ? kMaxStamp : stamp + tolerance_ns;
     auto it = cam1_by_stamp.lower_bound(lo);
-    const bool paired = it != cam1_by_stamp.end() && it->first <= hi &&
-                        !cam1_used.count(it->first);
+    const bool paired = it != cam1_by_stamp.end() && it->first <= hi && !cam1_used.count(it->first);
     const bool exists = fs::is_regular_file(root / file);
     if (!paired) {
       if (exists) {

@@ -43,8 +43,8 @@ class OptionRegistry {
   enum class Kind { kBool, kInt, kDouble, kString, kChoice };
 
   struct Entry {
-    std::string name;   // "group.field"
-    std::string help;   // One line for --help and tooltips.
+    std::string name;  // "group.field"
+    std::string help;  // One line for --help and tooltips.
     Kind kind = Kind::kString;
     void* target = nullptr;
     std::vector<std::string> choices;  // kChoice only.
@@ -54,9 +54,19 @@ class OptionRegistry {
 
     std::string group() const;  // Part before the first '.'.
     std::string field() const;  // Part after the first '.'.
-    Entry& Min(double v) { min = v; return *this; }
-    Entry& Max(double v) { max = v; return *this; }
-    Entry& Range(double lo, double hi) { min = lo; max = hi; return *this; }
+    Entry& Min(double v) {
+      min = v;
+      return *this;
+    }
+    Entry& Max(double v) {
+      max = v;
+      return *this;
+    }
+    Entry& Range(double lo, double hi) {
+      min = lo;
+      max = hi;
+      return *this;
+    }
   };
 
   Entry& Add(const std::string& name, bool* target, const std::string& help);

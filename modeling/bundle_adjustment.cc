@@ -92,8 +92,8 @@ void BundleOptions::Register(OptionRegistry* r) {
 }
 
 double BundleProblem::Error(const Observation& o) const {
-  const Eigen::Vector3d p = cam_from_world[static_cast<size_t>(o.frame)] *
-                            point_in_world[static_cast<size_t>(o.point)];
+  const Eigen::Vector3d p =
+      cam_from_world[static_cast<size_t>(o.frame)] * point_in_world[static_cast<size_t>(o.point)];
   const double shift = o.camera == 1 ? baseline_m : 0.0;
   if (p.z() <= 1e-9) return 1e6;
   const double u = f * (p.x() - shift) / p.z() + cx, v = f * p.y() / p.z() + cy;
@@ -112,7 +112,8 @@ double BundleProblem::RmsError() const {
   return n ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
 }
 
-BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, Progress* progress) {
+BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
+                          Progress* progress) {
   BundleReport report;
   const bool stereo = options.mode == "stereo";
   for (auto& o : problem->observations) {
@@ -130,8 +131,9 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, 
     std::vector<char> used_frame(poses.size(), 0);
     for (const auto& o : problem->observations) {
       if (!o.active) continue;
-      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(new ReprojectionCost(
-          o.x, o.y, problem->f, problem->cx, problem->cy, o.camera == 1 ? problem->baseline_m : 0, o.sigma));
+      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(
+          new ReprojectionCost(o.x, o.y, problem->f, problem->cx, problem->cy,
+                               o.camera == 1 ? problem->baseline_m : 0, o.sigma));
       ceres_problem.AddResidualBlock(cost, loss, poses[static_cast<size_t>(o.frame)].data(),
                                      problem->point_in_world[static_cast<size_t>(o.point)].data());
       used_frame[static_cast<size_t>(o.frame)] = 1;
@@ -142,7 +144,9 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, 
       // Hold the largest translation coordinate of frame 1: fixes the free scale.
       int axis = 3;
       for (int k = 4; k < 6; ++k) {
-        if (std::abs(poses[1][static_cast<size_t>(k)]) > std::abs(poses[1][static_cast<size_t>(axis)])) axis = k;
+        if (std::abs(poses[1][static_cast<size_t>(k)]) >
+            std::abs(poses[1][static_cast<size_t>(axis)]))
+          axis = k;
       }
       ceres_problem.SetManifold(poses[1].data(), new ceres::SubsetManifold(6, {axis}));
     }
@@ -161,7 +165,8 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, 
     if (progress && progress->cancelled()) throw CancelledError();
     report.iterations += static_cast<int>(summary.iterations.size());
     report.termination = ceres::TerminationTypeToString(summary.termination_type);
-    for (size_t k = 0; k < poses.size(); ++k) problem->cam_from_world[k] = UnpackPose(poses[k].data());
+    for (size_t k = 0; k < poses.size(); ++k)
+      problem->cam_from_world[k] = UnpackPose(poses[k].data());
     if (pass == 0) {
       for (auto& o : problem->observations) {
         if (o.active && problem->WeightedError(o) > options.max_reproj_px) {

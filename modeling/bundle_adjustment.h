@@ -70,8 +70,7 @@ struct BundleReport {
 
 // Adjusts `problem` in place: a robust pass, outlier removal, a final pass. Frame 0 is held fixed.
 // Checks `progress` for a cancel between iterations (throws CancelledError).
-BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
-                          Progress* progress);
+BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, Progress* progress);
 
 // The paper's scale recovery: for every frame k, the similarity that best maps the model points
 // seen in k onto their stereo triangulation in k (SVD/Umeyama); the frame with the lowest mean

@@ -45,7 +45,8 @@ void ParallelFor(size_t n, int threads, Progress* progress, Fn fn) {
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < std::min<int>(threads, static_cast<int>(n)); ++t) pool.emplace_back(worker, t);
+  for (int t = 1; t < std::min<int>(threads, static_cast<int>(n)); ++t)
+    pool.emplace_back(worker, t);
   worker(0);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);

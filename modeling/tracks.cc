@@ -68,10 +68,12 @@ bool MatchFramePair(const FrameFeatures& fi, const FrameFeatures& fj, int i, int
     if (m.empty()) continue;
     if (m.size() > 1 && m[0].distance > o.ratio * m[1].distance) continue;
     const int qi = m[0].queryIdx, tj = m[0].trainIdx;
-    if (ba[static_cast<size_t>(tj)].empty() || ba[static_cast<size_t>(tj)][0].trainIdx != qi) continue;
+    if (ba[static_cast<size_t>(tj)].empty() || ba[static_cast<size_t>(tj)][0].trainIdx != qi)
+      continue;
     if (o.min_motion_px > 0) {
       const StereoMotion motion = MotionBetween(a, qi, b, tj);
-      if (motion.left_px < o.min_motion_px && motion.disparity_px < o.min_motion_disparity_px) continue;
+      if (motion.left_px < o.min_motion_px && motion.disparity_px < o.min_motion_disparity_px)
+        continue;
     }
     candidates.emplace_back(qi, tj);
   }
@@ -87,9 +89,9 @@ bool MatchFramePair(const FrameFeatures& fi, const FrameFeatures& fj, int i, int
   const cv::Mat K(rect.K());
   cv::Mat rvec, tvec;
   std::vector<int> inliers;
-  const bool ok = cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, 300,
-                                     static_cast<float>(o.ransac_reproj_px), 0.999, inliers,
-                                     cv::SOLVEPNP_AP3P);
+  const bool ok =
+      cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, 300,
+                         static_cast<float>(o.ransac_reproj_px), 0.999, inliers, cv::SOLVEPNP_AP3P);
   if (!ok || static_cast<int>(inliers.size()) < o.min_pair_inliers) return false;
   std::vector<cv::Point3d> in_obj;
   std::vector<cv::Point2d> in_img;
@@ -181,8 +183,8 @@ std::vector<Track> BuildTracks(const std::vector<FrameFeatures>& frames,
   }
   UnionFind uf(static_cast<size_t>(offset.back()));
   for (const PairMatches& p : pairs) {
-    for (const auto& [a, b] : p.matches) uf.Union(offset[static_cast<size_t>(p.i)] + a,
-                                                  offset[static_cast<size_t>(p.j)] + b);
+    for (const auto& [a, b] : p.matches)
+      uf.Union(offset[static_cast<size_t>(p.i)] + a, offset[static_cast<size_t>(p.j)] + b);
   }
   std::map<int, Track> by_root;
   for (size_t f = 0; f < frames.size(); ++f) {

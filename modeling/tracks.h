@@ -8,8 +8,8 @@
 // 2. Algorithm 1 ("correlate back matches") extends the sequential matches m_i(i+1) to every
 //    m_ij, j > i: a match of i to j-1 that continues in m_(j-1)j is a match of i to j.
 // 3. Tracks are the connected sets of features linked by any verified match; a track with two
-//    features in one frame is inconsistent and dropped; tracks seen in fewer than `min_track_frames`
-//    frames (k = 3, as the paper argues) are dropped.
+//    features in one frame is inconsistent and dropped; tracks seen in fewer than
+//    `min_track_frames` frames (k = 3, as the paper argues) are dropped.
 #pragma once
 
 #include <array>
@@ -92,10 +92,10 @@ struct Track {
 };
 
 struct TrackStats {
-  int num_tracks_raw = 0;         // Connected sets before filtering.
-  int num_inconsistent = 0;       // Dropped: two features in one frame.
-  int num_short = 0;              // Dropped: fewer than k frames.
-  int num_tracks = 0;             // Kept.
+  int num_tracks_raw = 0;          // Connected sets before filtering.
+  int num_inconsistent = 0;        // Dropped: two features in one frame.
+  int num_short = 0;               // Dropped: fewer than k frames.
+  int num_tracks = 0;              // Kept.
   int num_correlated_matches = 0;  // Sum over Algorithm 1's m_ij.
 };
 

@@ -63,7 +63,8 @@ void RegisterBuiltins(FactoryTable* t) {
   t->detectors["brisk"] = MakeBrisk;
   t->descriptors["orb"] = MakeOrb;
   // OpenCV's SIFT describes only its own keypoints (sift+sift); keypoints of single-scale detectors
-  // get the project's fast SIFT descriptor, interchangeable with it (modeling/features/sift_fast.h).
+  // get the project's fast SIFT descriptor, interchangeable with it
+  // (modeling/features/sift_fast.h).
   t->descriptors["sift"] = [](const FeatureOptions& o) -> cv::Ptr<cv::Feature2D> {
     if (o.detector() == "sift") return MakeSift(o);
     return SiftFastDescriptor::create();

@@ -154,8 +154,8 @@ void DrawDetection(const Detection& d, const Model& model, const RectifiedStereo
   }
   // The caption in a dark band across the top, one row per model.
   int base = 0;
-  const double fit =
-      (image->cols - 16.0) / cv::getTextSize(caption, cv::FONT_HERSHEY_SIMPLEX, 1.0, 2, &base).width;
+  const double fit = (image->cols - 16.0) /
+                     cv::getTextSize(caption, cv::FONT_HERSHEY_SIMPLEX, 1.0, 2, &base).width;
   const double scale = std::min(CaptionScale(image->cols), fit);
   const int row_h = static_cast<int>(34 * scale / 0.6 * 0.8);
   const cv::Rect band(0, options.caption_row * row_h, image->cols, row_h);

@@ -120,9 +120,8 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
       aligned_mm.push_back(surface(aligned.point_in_cam[q]));
       // Disparity against the true depth at the pair's left pixel.
       const double fb = rect.f * rect.baseline_m;
-      for (const auto& [features, errors] :
-           {std::make_pair(&refined, &refined_disparity_px),
-            std::make_pair(&aligned, &aligned_disparity_px)}) {
+      for (const auto& [features, errors] : {std::make_pair(&refined, &refined_disparity_px),
+                                             std::make_pair(&aligned, &aligned_disparity_px)}) {
         const double z = TrueDepth(renderer.object(), object_from_rect, rect, features->left_px[q]);
         if (z <= 0) continue;
         errors->push_back(features->left_px[q].x - features->right_px[q].x - fb / z);

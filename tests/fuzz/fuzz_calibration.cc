@@ -39,8 +39,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                               (selector / 5) % 2 ? 0.025 : 1.0);
         break;
       case 2: {
-        static const int kSizes[5][2] = {{2208, 1242}, {1920, 1080}, {1280, 720}, {672, 376},
-                                         {640, 480}};
+        static const int kSizes[5][2] = {
+            {2208, 1242}, {1920, 1080}, {1280, 720}, {672, 376}, {640, 480}};
         const int* wh = kSizes[(selector / 5) % 5];
         ReadZedConf(write("SN1000.conf", files[0]), wh[0], wh[1]);
         break;

@@ -7,8 +7,8 @@
 #include <string>
 
 #include "io/error.h"
-#include "tests/fuzz/fuzz_files.h"
 #include "io/model_io.h"
+#include "tests/fuzz/fuzz_files.h"
 
 namespace {
 
