@@ -305,11 +305,11 @@ py::dict GraspDict(const Grasp& g) {
   py::dict d;
   d["name"] = g.name;
   d["object_from_grasp"] = g.ObjectFromGrasp();
-  d["position"] = g.position_in_object;
+  d["position_m"] = g.position_in_object;
   d["approach"] = g.approach_in_object;
   d["closing"] = g.closing_in_object;
-  d["width"] = g.opening_width_m;
-  d["approach_distance"] = g.approach_distance_m;
+  d["opening_width_m"] = g.opening_width_m;
+  d["approach_distance_m"] = g.approach_distance_m;
   d["quality"] = g.quality;
   return d;
 }
@@ -492,7 +492,7 @@ PYBIND11_MODULE(_aerograsp, m) {
                                    c.right_from_left_t[2]);
           },
           "Translation right_from_left, metres (about (-baseline, 0, 0) for a horizontal rig).")
-      .def_property_readonly("baseline", &StereoCalibration::BaselineM, "Baseline |T|, metres.")
+      .def_property_readonly("baseline_m", &StereoCalibration::BaselineM, "Baseline |T|, metres.")
       .def_readonly("source", &StereoCalibration::source, "File(s) it was read from.")
       .def("__repr__", [](const StereoCalibration& c) {
         return "<StereoCalibration " + std::to_string(c.left.width) + "x" +
@@ -505,11 +505,11 @@ PYBIND11_MODULE(_aerograsp, m) {
                     "A parallel-gripper grasp in the object frame (z = approach, x = closing). "
                     "Model.grasps returns copies: edit a model with add_grasp/remove_grasp.")
       .def_readonly("name", &Grasp::name, "Unique name in the model.")
-      .def_readonly("position", &Grasp::position_in_object, "Centre between the fingertips, m.")
+      .def_readonly("position_m", &Grasp::position_in_object, "Centre between the fingertips, m.")
       .def_readonly("approach", &Grasp::approach_in_object, "Approach axis (unit).")
       .def_readonly("closing", &Grasp::closing_in_object, "Closing axis (unit).")
-      .def_readonly("width", &Grasp::opening_width_m, "Gripper opening before closing, m.")
-      .def_readonly("approach_distance", &Grasp::approach_distance_m, "Pre-grasp stand-off, m.")
+      .def_readonly("opening_width_m", &Grasp::opening_width_m, "Gripper opening before closing, m.")
+      .def_readonly("approach_distance_m", &Grasp::approach_distance_m, "Pre-grasp stand-off, m.")
       .def_readonly("quality", &Grasp::quality, "In [0, 1]; negative = not scored.")
       .def_property_readonly("object_from_grasp", &Grasp::ObjectFromGrasp,
                              "4x4 pose of the gripper frame in the object frame.")
@@ -623,9 +623,9 @@ PYBIND11_MODULE(_aerograsp, m) {
                      MakeGrasp(name, position, approach, closing, width, approach_distance));
             return model.grasps.back();
           },
-          py::arg("name"), py::arg("position"), py::arg("approach"),
-          py::arg("closing") = Eigen::Vector3d(1, 0, 0), py::arg("width") = 0.08,
-          py::arg("approach_distance") = 0.1,
+          py::arg("name"), py::arg("position_m"), py::arg("approach"),
+          py::arg("closing") = Eigen::Vector3d(1, 0, 0), py::arg("opening_width_m") = 0.08,
+          py::arg("approach_distance_m") = 0.1,
           "Adds a grasp (as `aerograsp grasp add`: axes normalised, closing made orthogonal) and "
           "returns it. Raises Error for a taken name or an invalid grasp. Call write() to save.")
       .def(

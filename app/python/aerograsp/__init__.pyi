@@ -44,7 +44,7 @@ class StereoCalibration:
     def T(self) -> npt.NDArray[np.float64]:
         """Translation right_from_left, metres."""
     @property
-    def baseline(self) -> float:
+    def baseline_m(self) -> float:
         """Baseline |T|, metres."""
     @property
     def source(self) -> str:
@@ -53,11 +53,11 @@ class StereoCalibration:
 class Grasp:
     """A parallel-gripper grasp in the object frame (z = approach, x = closing)."""
     name: str
-    position: npt.NDArray[np.float64]
+    position_m: npt.NDArray[np.float64]
     approach: npt.NDArray[np.float64]
     closing: npt.NDArray[np.float64]
-    width: float
-    approach_distance: float
+    opening_width_m: float
+    approach_distance_m: float
     quality: float
     @property
     def object_from_grasp(self) -> npt.NDArray[np.float64]:
@@ -123,11 +123,11 @@ class Model:
     def add_grasp(
         self,
         name: str,
-        position: Sequence[float],
+        position_m: Sequence[float],
         approach: Sequence[float],
         closing: Sequence[float] = ...,
-        width: float = 0.08,
-        approach_distance: float = 0.1,
+        opening_width_m: float = 0.08,
+        approach_distance_m: float = 0.1,
     ) -> Grasp:
         """Adds a grasp (as `aerograsp grasp add`) and returns it. Raises Error."""
     def remove_grasp(self, name: str) -> None:

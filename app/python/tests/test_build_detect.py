@@ -66,7 +66,7 @@ def test_capture(approach_capture):
     assert left.dtype == np.uint8 and left.shape[:2] == (360, 640) and right.shape == left.shape
     cal = capture.calibration
     assert cal.left_size == (640, 360) and cal.left_K.shape == (3, 3) and cal.R.shape == (3, 3)
-    assert cal.baseline == pytest.approx(np.linalg.norm(cal.T))
+    assert cal.baseline_m == pytest.approx(np.linalg.norm(cal.T))
     assert capture.layout == "folders" and not capture.has_masks
     assert capture.read_masks(-1) == (None, None)
     with pytest.raises(IndexError):
@@ -106,7 +106,7 @@ def test_detect_grey_grasps_and_reset(model_file, approach_capture):
     capture = aerograsp.read_capture(str(approach_capture))
     left, right = capture.read(5)
     with_grasp = aerograsp.Model.read(str(model_file))
-    grasp = with_grasp.add_grasp("top", position=[0, 0, 0.07], approach=[0, 0, -1])
+    grasp = with_grasp.add_grasp("top", position_m=[0, 0, 0.07], approach=[0, 0, -1])
     detector = aerograsp.Detector([with_grasp], capture.calibration, {"detect.match_ratio": 0.9})
     to_grey = lambda im: im if im.ndim == 2 else im.mean(axis=2).astype(np.uint8)
     (d,) = detector.detect(to_grey(left), to_grey(right))

@@ -23,7 +23,7 @@ def test_model_arrays(model):
     assert isinstance(model.statistics, dict) and "quality" in model.statistics
     assert model.quality == model.statistics["quality"]
     assert model.summary()["points"] == n
-    assert model.calibration.baseline > 0
+    assert model.calibration.baseline_m > 0
     assert len(model.views) > 0 and model.views[0]["cam_from_object"].shape == (4, 4)
 
 
@@ -32,12 +32,12 @@ def test_grasps_and_round_trip(model, tmp_path):
     before = [g.name for g in model.grasps]
     model.write(str(path))
     edited = aerograsp.Model.read(str(path))
-    g = edited.add_grasp("top", position=[0, 0, 0.07], approach=[0, 0, -1], closing=[1, 0, 0],
-                         width=0.12)
+    g = edited.add_grasp("top", position_m=[0, 0, 0.07], approach=[0, 0, -1], closing=[1, 0, 0],
+                         opening_width_m=0.12)
     assert g.name == "top" and g.object_from_grasp.shape == (4, 4)
     assert np.allclose(g.object_from_grasp[:3, 3], [0, 0, 0.07])
     with pytest.raises(aerograsp.Error, match="top"):
-        edited.add_grasp("top", position=[0, 0, 0.07], approach=[0, 0, -1])
+        edited.add_grasp("top", position_m=[0, 0, 0.07], approach=[0, 0, -1])
     edited.write(str(path))
 
     again = aerograsp.Model.read(str(path))
@@ -47,7 +47,7 @@ def test_grasps_and_round_trip(model, tmp_path):
     assert [x.name for x in again.grasps] == before + ["top"]
     top = again.grasps[-1]
     assert np.allclose(top.object_from_grasp, g.object_from_grasp)
-    assert top.width == pytest.approx(0.12)
+    assert top.opening_width_m == pytest.approx(0.12)
     assert top.to_dict()["name"] == "top"
 
     again.remove_grasp("top")
