@@ -9,6 +9,8 @@ add_library(aerograsp_studio_lib STATIC
   options_form.cc
   options_form.h
   qt_progress.h
+  ../build_summary.cc
+  ../build_summary.h
 )
 set_target_properties(aerograsp_studio_lib PROPERTIES AUTOMOC ON)
 target_include_directories(aerograsp_studio_lib PUBLIC ${PROJECT_SOURCE_DIR})

@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   aerograsp::StudioSettings settings;
   settings.ask_restore_autosave = !batch;
   settings.show_dialogs = !batch;
+  settings.ask_unsaved = !batch;
   aerograsp::StudioWindow window(settings);
   if (parser.isSet(size)) {
     const QStringList wh = parser.value(size).split('x');

@@ -11,6 +11,8 @@
 #include <vtkBoxRepresentation.h>
 #include <vtkBoxWidget2.h>
 #include <vtkCamera.h>
+#include <vtkProp.h>
+#include <vtkPropCollection.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <Eigen/Geometry>
@@ -22,15 +24,22 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QMenu>
+#include <QMessageBox>
 #include <QMimeData>
+#include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
+#include <QStatusBar>
 #include <QSurfaceFormat>
 #include <QTabWidget>
+#include <QTableWidget>
 #include <QTest>
 #include <QThread>
+#include <QTimer>
+#include <QToolBar>
 #include <QUndoStack>
+#include <QWidgetAction>
 
 #include "app/studio/options_form.h"
 #include "app/studio/qt_progress.h"
@@ -58,7 +67,9 @@ QApplication* App() {
     fs::remove_all(settings);
     QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope,
                        QString::fromStdString(settings));
-    return new QApplication(argc, argv);
+    auto* application = new QApplication(argc, argv);
+    application->setQuitOnLastWindowClosed(false);  // Tests close windows.
+    return application;
   }();
   return app;
 }
@@ -84,6 +95,7 @@ StudioSettings TestSettings(const std::string& name) {
   s.autosave_path = QString::fromStdString((TempDir("settings_" + name) / "autosave.agm").string());
   s.settings_organization = "aerograsp-test";
   s.settings_application = QString::fromStdString("studio_test_" + name);
+  s.ask_unsaved = false;
   return s;
 }
 
@@ -102,6 +114,43 @@ void Screenshot(StudioWindow* w, const std::string& name) {
       << error.toStdString();
   EXPECT_TRUE(fs::exists(path));
   EXPECT_GT(fs::file_size(path), 10000u);
+}
+
+// A modal message box answered as a user would: once it is shown, its `button` is clicked.
+struct BoxAnswer {
+  bool shown = false;
+  QString title, text;
+};
+std::shared_ptr<BoxAnswer> AnswerNextMessageBox(QMessageBox::StandardButton button) {
+  auto answer = std::make_shared<BoxAnswer>();
+  auto* timer = new QTimer;
+  auto tries = std::make_shared<int>(0);
+  QObject::connect(timer, &QTimer::timeout, [timer, button, answer, tries] {
+    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
+    if (!box && ++*tries < 500) return;  // 10 s at most.
+    timer->stop();
+    timer->deleteLater();
+    if (!box) return;
+    answer->shown = true;
+    answer->title = box->windowTitle();
+    answer->text = box->text();
+    QAbstractButton* b = box->button(button);
+    if (b) {
+      QTest::mouseClick(b, Qt::LeftButton);
+    } else {
+      box->reject();
+    }
+  });
+  timer->start(20);
+  return answer;
+}
+
+QAction* ActionNamed(StudioWindow* w, const QString& name) { return w->findChild<QAction*>(name); }
+
+QPushButton* ButtonNamed(QWidget* parent, const QString& text) {
+  for (QPushButton* b : parent->findChildren<QPushButton*>())
+    if (b->text() == text) return b;
+  return nullptr;
 }
 
 // Clicks the first visible model point in place-grasp mode; returns the point index or -1.
@@ -486,6 +535,8 @@ TEST(Studio, CancelThenBuildAgainInOneSession) {
   ASSERT_TRUE(session.WaitForFinished(1, 120000));
   EXPECT_FALSE(session.results_[0].ok);
   EXPECT_EQ(session.results_[0].message, "build cancelled");
+  ASSERT_NE(w.stage_bar(), nullptr);
+  EXPECT_EQ(w.stage_bar()->text(), "cancelled");  // Not left at the percent it had reached.
   EXPECT_FALSE(w.has_model());
   EXPECT_LE(session.ProgressObjects(), 1);
   // Cancel where it sits, now disabled: nothing happens.
@@ -634,15 +685,16 @@ TEST(Studio, SuggestAndAcceptAGrasp) {
   w.tabs()->setCurrentIndex(2);
   ASSERT_TRUE(w.SuggestGraspsNow(&error)) << error.toStdString();
   ASSERT_FALSE(w.suggestions().empty());
-  const GraspSuggestion& top = w.suggestions()[0];
+  const GraspSuggestion top = w.suggestions()[0];  // A copy: accepting takes it off the list.
   EXPECT_NEAR(top.width_m, 0.10, 0.002);
   EXPECT_EQ(w.scene()->num_suggestion_actors(), static_cast<int>(w.suggestions().size()));
   ASSERT_TRUE(w.AcceptSuggestion(0, &error)) << error.toStdString();
   ASSERT_EQ(w.model().grasps.size(), 1u);
   EXPECT_EQ(w.model().grasps[0].name, "suggested-1");
   EXPECT_NEAR(w.model().grasps[0].quality, top.score.total, 1e-12);
-  ASSERT_TRUE(w.AcceptSuggestion(0, &error));  // Twice: a unique name.
-  EXPECT_EQ(w.model().grasps[1].name, "suggested-1-2");
+  const std::string next = w.suggestions().at(0).grasp.name;  // The accepted one left the list.
+  ASSERT_TRUE(w.AcceptSuggestion(0, &error));
+  EXPECT_EQ(w.model().grasps[1].name, next);
   w.undo_stack()->undo();
   EXPECT_EQ(w.model().grasps.size(), 1u);
   w.RenderView();
@@ -941,6 +993,376 @@ TEST(Studio, DroppingACaptureFolderOpensIt) {
   EXPECT_EQ(w.frame_names().size(), 36u);
   EXPECT_TRUE(w.windowTitle().contains("box_orbit")) << w.windowTitle().toStdString();
   EXPECT_EQ(w.recent_files().value(0), folder);
+}
+
+// Unsaved edits are not thrown away: Build and Open ask "Save changes to X?"; Cancel keeps the
+// edit and the model, Discard goes on, Save writes the model file first. Closing asks the same.
+TEST(Studio, UnsavedEditsAskBeforeBuildOpenAndClose) {
+  App();
+  if (!fs::exists("samples/box_orbit/calibration.yaml"))
+    GTEST_SKIP() << "samples/box_orbit missing";
+  const fs::path dir = TempDir("unsaved");
+  const fs::path box = dir / "true_box.agm", other = dir / "other.agm";
+  WriteModel(TrueBoxModel(), box.string());
+  Model other_model = TrueBoxModel();
+  other_model.name = "other";
+  WriteModel(other_model, other.string());
+  StudioSettings settings = TestSettings("unsaved");
+  settings.ask_unsaved = true;
+  int dialogs = 0;
+  settings.choose_file = [&](const QString&, const QString&, const QString&) {
+    ++dialogs;
+    return QString();
+  };
+  StudioWindow w(settings);
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenCapture("samples/box_orbit", &error)) << error.toStdString();
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(box.string()), &error)) << error.toStdString();
+  const Grasp g = MakeGrasp("top", {0.0, 0.0, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.11);
+  ASSERT_TRUE(w.AddGraspEdit(g, &error)) << error.toStdString();
+  EXPECT_TRUE(w.windowTitle().endsWith("*"));
+  w.tabs()->setCurrentIndex(1);
+  QApplication::processEvents();
+  QPushButton* build = ButtonNamed(w.tabs()->widget(1), "Build");
+  ASSERT_NE(build, nullptr);
+
+  // Build, Cancel: nothing starts, the edit and the model stay.
+  auto answer = AnswerNextMessageBox(QMessageBox::Cancel);
+  QTest::mouseClick(build, Qt::LeftButton);
+  ASSERT_TRUE(answer->shown);
+  EXPECT_EQ(answer->text, "Save changes to true_box.agm?");
+  EXPECT_FALSE(w.building());
+  ASSERT_EQ(w.model().grasps.size(), 1u);
+  EXPECT_EQ(w.model().name, "true-box");
+  EXPECT_TRUE(w.windowTitle().endsWith("*"));
+
+  // Open another model, Cancel: false with no error; then Discard: it opens.
+  answer = AnswerNextMessageBox(QMessageBox::Cancel);
+  EXPECT_FALSE(w.OpenModel(QString::fromStdString(other.string()), &error));
+  EXPECT_TRUE(answer->shown);
+  EXPECT_TRUE(error.isEmpty()) << error.toStdString();
+  EXPECT_EQ(w.model().name, "true-box");
+  EXPECT_EQ(w.model().grasps.size(), 1u);
+  answer = AnswerNextMessageBox(QMessageBox::Discard);
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(other.string()), &error)) << error.toStdString();
+  EXPECT_TRUE(answer->shown);
+  EXPECT_EQ(w.model().name, "other");
+  EXPECT_TRUE(ReadModel(box.string()).grasps.empty());  // Discarded, never written.
+
+  // Open with Save: the edited model is written to its file, then the other one opens.
+  ASSERT_TRUE(w.AddGraspEdit(g, &error)) << error.toStdString();
+  answer = AnswerNextMessageBox(QMessageBox::Save);
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(box.string()), &error)) << error.toStdString();
+  EXPECT_TRUE(answer->shown);
+  EXPECT_EQ(answer->text, "Save changes to other.agm?");
+  EXPECT_EQ(ReadModel(other.string()).grasps.size(), 1u);
+  EXPECT_EQ(w.model().name, "true-box");
+
+  // Build with Save: written, then the build starts; with Discard: the build starts too.
+  ASSERT_TRUE(w.AddGraspEdit(g, &error)) << error.toStdString();
+  answer = AnswerNextMessageBox(QMessageBox::Save);
+  QTest::mouseClick(build, Qt::LeftButton);
+  EXPECT_TRUE(answer->shown);
+  EXPECT_TRUE(w.building());
+  EXPECT_EQ(ReadModel(box.string()).grasps.size(), 1u);
+  w.CancelBuild();
+  ASSERT_TRUE(w.WaitForBuild(60000));
+  ASSERT_TRUE(
+      w.AddGraspEdit(MakeGrasp("two", {0.0, 0.01, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.11), &error))
+      << error.toStdString();
+  answer = AnswerNextMessageBox(QMessageBox::Discard);
+  QTest::mouseClick(build, Qt::LeftButton);
+  EXPECT_TRUE(answer->shown);
+  EXPECT_TRUE(w.building());
+  EXPECT_EQ(ReadModel(box.string()).grasps.size(), 1u);  // Not saved.
+  w.CancelBuild();
+  ASSERT_TRUE(w.WaitForBuild(60000));
+  EXPECT_EQ(dialogs, 0);  // The model has its file: Save asked for no name.
+
+  // Close: Cancel keeps the window open, Discard closes it.
+  answer = AnswerNextMessageBox(QMessageBox::Cancel);
+  EXPECT_FALSE(w.close());
+  EXPECT_TRUE(answer->shown);
+  EXPECT_TRUE(w.isVisible());
+  answer = AnswerNextMessageBox(QMessageBox::Discard);
+  EXPECT_TRUE(w.close());
+  EXPECT_TRUE(answer->shown);
+  EXPECT_FALSE(w.isVisible());
+}
+
+// Save as / Export go through the file dialog seam: the extension is added when missing, the
+// dialog proposes `<model name>.<ext>` beside the model, and with no model nothing is asked and
+// the user is told why.
+TEST(Studio, FileDialogsAddTheExtensionAndProposeAName) {
+  App();
+  const fs::path dir = TempDir("dialogs");
+  const fs::path file = dir / "true_box.agm";
+  WriteModel(TrueBoxModel(), file.string());
+  StudioSettings settings = TestSettings("dialogs");
+  settings.show_dialogs = true;
+  QString answer_name, proposed, kind;
+  settings.choose_file = [&](const QString& k, const QString&, const QString& p) {
+    kind = k;
+    proposed = p;
+    return answer_name.isEmpty() ? QString()
+                                 : QString::fromStdString((dir / "").string()) + answer_name;
+  };
+  StudioWindow w(settings);
+  Show(&w);
+
+  // No model: Export says so (message box and status bar) and opens no dialog.
+  answer_name = "nothing";
+  auto box = AnswerNextMessageBox(QMessageBox::Ok);
+  ActionNamed(&w, "export_ply")->trigger();
+  EXPECT_TRUE(box->shown);
+  EXPECT_TRUE(box->text.startsWith("No model open")) << box->text.toStdString();
+  EXPECT_TRUE(w.statusBar()->currentMessage().startsWith("No model open"));
+  EXPECT_TRUE(kind.isEmpty());
+  EXPECT_FALSE(fs::exists(dir / "nothing.ply"));
+
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  answer_name = "box";
+  ActionNamed(&w, "save_as")->trigger();
+  EXPECT_EQ(kind, "save");
+  EXPECT_EQ(proposed.toStdString(), (dir / "true-box.agm").string());
+  EXPECT_TRUE(fs::exists(dir / "box.agm"));
+  EXPECT_FALSE(fs::exists(dir / "box"));
+  EXPECT_EQ(ReadModel((dir / "box.agm").string()).num_points(), TrueBoxModel().num_points());
+  EXPECT_TRUE(w.windowTitle().contains("box.agm")) << w.windowTitle().toStdString();
+
+  answer_name = "pts";
+  ActionNamed(&w, "export_ply")->trigger();
+  EXPECT_EQ(proposed.toStdString(), (dir / "true-box.ply").string());
+  EXPECT_TRUE(fs::exists(dir / "pts.ply"));
+  EXPECT_FALSE(fs::exists(dir / "pts"));
+  answer_name = "kept.agm";  // An extension given is kept as it is.
+  ActionNamed(&w, "save_as")->trigger();
+  EXPECT_TRUE(fs::exists(dir / "kept.agm"));
+  EXPECT_FALSE(fs::exists(dir / "kept.agm.agm"));
+
+  // A new build's model is proposed beside its capture, named after it.
+  if (fs::exists("samples/box_orbit/calibration.yaml")) {
+    StudioWindow w2(TestSettings("dialogs2"));
+    ASSERT_TRUE(w2.OpenCapture("samples/box_orbit", &error)) << error.toStdString();
+    EXPECT_EQ(w2.ProposedPath("agm").toStdString(),
+              (fs::absolute("samples") / "box_orbit.agm").string());
+  }
+}
+
+// Grasp edits stay within the gripper, an edited pose drops the suggestion's score, and an
+// accepted suggestion leaves the list (drawn once, as a grasp).
+TEST(Studio, GraspEditsRespectTheGripperAndTheSuggestions) {
+  App();
+  const fs::path file = TempDir("grasp_edits") / "true_box.agm";
+  WriteModel(TrueBoxModel(), file.string());
+  StudioWindow w(TestSettings("grasp_edits"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  w.tabs()->setCurrentIndex(2);
+  EXPECT_NEAR(w.gripper_max_opening_m(), 0.12, 1e-9);
+
+  // 200 mm with a 120 mm gripper: refused, by the API and in the table.
+  EXPECT_FALSE(w.AddGraspEdit(MakeGrasp("wide", {0, 0, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.2), &error));
+  EXPECT_NE(error.indexOf("gripper"), -1) << error.toStdString();
+  EXPECT_TRUE(w.model().grasps.empty());
+  ASSERT_TRUE(w.AddGraspEdit(MakeGrasp("top", {0, 0, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.08), &error));
+  w.grasp_table()->item(0, 4)->setText("200");  // As typed into the opening cell.
+  for (int i = 0; i < 5; ++i) QApplication::processEvents();
+  EXPECT_DOUBLE_EQ(w.model().grasps[0].opening_width_m, 0.08);
+  EXPECT_EQ(w.grasp_table()->item(0, 4)->text(), "80.0");
+  EXPECT_NE(w.statusBar()->currentMessage().indexOf("wider than the gripper"), -1)
+      << w.statusBar()->currentMessage().toStdString();
+  w.grasp_table()->item(0, 4)->setText("100");
+  for (int i = 0; i < 5; ++i) QApplication::processEvents();
+  EXPECT_DOUBLE_EQ(w.model().grasps[0].opening_width_m, 0.1);
+  ASSERT_TRUE(w.RemoveGraspEdit(0));
+
+  // Accept: the suggestion leaves the list and the 3D view's suggestions.
+  ASSERT_TRUE(w.SuggestGraspsNow(&error)) << error.toStdString();
+  const size_t n = w.suggestions().size();
+  ASSERT_GE(n, 2u);
+  const Grasp accepted = w.suggestions()[0].grasp;
+  ASSERT_TRUE(w.AcceptSuggestion(0, &error)) << error.toStdString();
+  EXPECT_EQ(w.suggestions().size(), n - 1);
+  EXPECT_EQ(w.scene()->num_suggestion_actors(), static_cast<int>(n - 1));
+  for (const GraspSuggestion& s : w.suggestions())
+    EXPECT_GT((s.grasp.position_in_object - accepted.position_in_object).norm() +
+                  (s.grasp.closing_in_object - accepted.closing_in_object).norm(),
+              1e-9);
+  ASSERT_EQ(w.model().grasps.size(), 1u);
+  EXPECT_GE(w.model().grasps[0].quality, 0);
+
+  // Turned with the Grasps tab's button: its score was for the old axes.
+  w.SelectGrasp(0);
+  QPushButton* turn = ButtonNamed(w.tabs()->widget(2), "Turn closing axis 15 deg");
+  ASSERT_NE(turn, nullptr);
+  QTest::mouseClick(turn, Qt::LeftButton);
+  EXPECT_GT(AngleDeg(w.model().grasps[0].closing_in_object, accepted.closing_in_object), 14);
+  EXPECT_LT(w.model().grasps[0].quality, 0);
+  EXPECT_EQ(w.grasp_table()->item(0, 5)->text(), "-");
+  w.undo_stack()->undo();
+  EXPECT_GE(w.model().grasps[0].quality, 0);
+  w.RenderView();
+  Screenshot(&w, "studio_tab_grasps.png");
+}
+
+int VisibleProps(StudioWindow* w) {
+  int n = 0;
+  vtkPropCollection* props = w->scene()->renderer()->GetViewProps();
+  props->InitTraversal();
+  while (vtkProp* p = props->GetNextProp()) n += p->GetVisibility() ? 1 : 0;
+  return n;
+}
+
+// The toolbar shows what is drawn: Cameras after reopening a model, Apply crop only while there
+// is a box to apply; Verify without a model says so before asking for a folder.
+TEST(Studio, ToolbarAndVerifyShowTheRealState) {
+  App();
+  const fs::path file = TempDir("state") / "views.agm";
+  WriteModel(TrueBoxWithQuality(), file.string());
+  StudioSettings settings = TestSettings("state");
+  settings.show_dialogs = true;
+  int dialogs = 0;
+  settings.choose_file = [&](const QString&, const QString&, const QString&) {
+    ++dialogs;
+    return QString();
+  };
+  StudioWindow w(settings);
+  Show(&w);
+
+  w.tabs()->setCurrentIndex(3);
+  QPushButton* verify = ButtonNamed(w.tabs()->widget(3), "Run the detector on a test capture...");
+  ASSERT_NE(verify, nullptr);
+  auto box = AnswerNextMessageBox(QMessageBox::Ok);
+  QTest::mouseClick(verify, Qt::LeftButton);
+  EXPECT_TRUE(box->shown);
+  EXPECT_TRUE(box->text.startsWith("No model open")) << box->text.toStdString();
+  EXPECT_EQ(dialogs, 0);
+
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  ASSERT_GT(w.scene()->num_frustums(), 0);
+  QAction* cameras = nullptr;
+  QAction* apply = nullptr;
+  QAction* crop = nullptr;
+  for (QAction* a : w.findChild<QToolBar*>()->actions()) {
+    if (a->text() == "Cameras") cameras = a;
+    if (a->text() == "Apply crop") apply = a;
+    if (a->text() == "Crop box") crop = a;
+  }
+  ASSERT_TRUE(cameras && apply && crop);
+  const int with_cameras = VisibleProps(&w);
+  cameras->trigger();
+  EXPECT_FALSE(cameras->isChecked());
+  EXPECT_EQ(VisibleProps(&w), with_cameras - 1);
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  EXPECT_FALSE(cameras->isChecked());
+  EXPECT_EQ(VisibleProps(&w), with_cameras - 1);  // Still no frustums drawn.
+  cameras->trigger();
+  EXPECT_EQ(VisibleProps(&w), with_cameras);
+
+  EXPECT_FALSE(apply->isEnabled());  // No box to apply yet.
+  w.ShowCropBox(true);
+  EXPECT_TRUE(apply->isEnabled());
+  ASSERT_TRUE(w.ApplyCrop(&error)) << error.toStdString();
+  EXPECT_FALSE(crop->isChecked());
+  EXPECT_FALSE(apply->isEnabled());
+}
+
+// The Help menu, the shortcuts and a tooltip on every toolbar button.
+TEST(Studio, HelpMenuShortcutsAndTooltips) {
+  App();
+  StudioWindow w(TestSettings("help"));
+  Show(&w);
+  ASSERT_NE(ActionNamed(&w, "open_model"), nullptr);
+  EXPECT_EQ(ActionNamed(&w, "open_model")->shortcut(), QKeySequence("Ctrl+O"));
+  EXPECT_EQ(ActionNamed(&w, "save")->shortcut(), QKeySequence("Ctrl+S"));
+  EXPECT_EQ(ActionNamed(&w, "build")->shortcut(), QKeySequence("Ctrl+B"));
+  EXPECT_EQ(ActionNamed(&w, "open_capture")->shortcut(), QKeySequence("Ctrl+Shift+O"));
+  for (const char* name : {"help_about", "help_workflow", "help_shortcuts"})
+    ASSERT_NE(ActionNamed(&w, name), nullptr) << name;
+  auto box = AnswerNextMessageBox(QMessageBox::Ok);
+  ActionNamed(&w, "help_about")->trigger();
+  ASSERT_TRUE(box->shown);
+  EXPECT_NE(box->text.indexOf(AEROGRASP_VERSION), -1) << box->text.toStdString();
+  box = AnswerNextMessageBox(QMessageBox::Close);
+  ActionNamed(&w, "help_workflow")->trigger();
+  ASSERT_TRUE(box->shown);
+  for (const char* step : {"Open a capture", "Build", "Add grasps", "Verify", "Save"})
+    EXPECT_NE(box->text.indexOf(step), -1) << step;
+  box = AnswerNextMessageBox(QMessageBox::Close);
+  ActionNamed(&w, "help_shortcuts")->trigger();
+  ASSERT_TRUE(box->shown);
+  EXPECT_NE(box->text.indexOf("Ctrl+B"), -1);
+
+  int buttons = 0;
+  for (QAction* a : w.findChild<QToolBar*>()->actions()) {
+    if (a->isSeparator()) continue;
+    ++buttons;
+    if (auto* widget_action = qobject_cast<QWidgetAction*>(a)) {
+      EXPECT_FALSE(widget_action->defaultWidget()->toolTip().isEmpty());
+      continue;
+    }
+    if (!a->text().isEmpty()) {
+      EXPECT_NE(a->toolTip(), a->text()) << a->text().toStdString() << ": no tooltip";
+    } else {
+      QWidget* widget = w.findChild<QToolBar*>()->widgetForAction(a);
+      ASSERT_NE(widget, nullptr);
+      EXPECT_FALSE(widget->toolTip().isEmpty());
+    }
+  }
+  EXPECT_GE(buttons, 10);
+}
+
+// The Build tab's buttons stay where they are while the stages come in; the log ends with the
+// summary in words, not a JSON dump. Then a screenshot of each tab.
+TEST(Studio, BuildButtonsStayPutAndTheLogReads) {
+  App();
+  if (!fs::exists("samples/box_orbit/calibration.yaml"))
+    GTEST_SKIP() << "samples/box_orbit missing";
+  StudioWindow w(TestSettings("panel"));
+  Show(&w);
+  QString error;
+  ASSERT_TRUE(w.OpenCapture("samples/box_orbit", &error)) << error.toStdString();
+  Screenshot(&w, "studio_tab_capture.png");
+  w.tabs()->setCurrentIndex(1);
+  QTest::qWait(200);  // The tab's first layout.
+  BuildSession session(&w);
+  const QPoint build_at = session.build()->mapToGlobal(QPoint(0, 0));
+  const QPoint cancel_at = session.cancel()->mapToGlobal(QPoint(0, 0));
+  BuildSession::Click(session.build());
+  int moved = 0, checks = 0;
+  ASSERT_TRUE(session.WaitUntil(
+      [&] {
+        ++checks;
+        moved += session.build()->mapToGlobal(QPoint(0, 0)) != build_at ||
+                 session.cancel()->mapToGlobal(QPoint(0, 0)) != cancel_at;
+        return !session.results_.empty();
+      },
+      240000));
+  ASSERT_TRUE(session.results_[0].ok) << session.results_[0].message;
+  EXPECT_GT(session.StageBars(), 3);
+  EXPECT_EQ(moved, 0) << "of " << checks << " checks";
+  EXPECT_EQ(session.build()->mapToGlobal(QPoint(0, 0)), build_at);
+  EXPECT_EQ(session.cancel()->mapToGlobal(QPoint(0, 0)), cancel_at);
+  const QStringList lines = w.build_log()->toPlainText().split('\n');
+  for (const QString& line : lines) EXPECT_FALSE(line.startsWith("{")) << line.toStdString();
+  EXPECT_TRUE(lines.last().startsWith("built ")) << lines.last().toStdString();
+  EXPECT_NE(w.build_log()->toPlainText().indexOf("\nframes "), -1);
+  EXPECT_NE(w.build_log()->toPlainText().indexOf("\ntime "), -1);
+  Screenshot(&w, "studio_tab_build.png");
+  w.tabs()->setCurrentIndex(2);
+  QString suggest_error;
+  w.SuggestGraspsNow(&suggest_error);
+  if (!w.suggestions().empty()) w.AcceptSuggestion(0, &suggest_error);
+  w.RenderView();
+  Screenshot(&w, "studio_tab_grasps_built.png");
+  w.tabs()->setCurrentIndex(3);
+  QApplication::processEvents();
+  Screenshot(&w, "studio_tab_verify.png");
 }
 
 }  // namespace

@@ -37,6 +37,7 @@
 #include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
+#include <QRegularExpression>
 #include <QScrollArea>
 #include <QSettings>
 #include <QSplitter>
@@ -51,6 +52,7 @@
 #include <QUrl>
 #include <opencv2/imgproc.hpp>
 
+#include "app/build_summary.h"
 #include "app/studio/options_form.h"
 #include "app/studio/qt_progress.h"
 #include "io/error.h"
@@ -240,7 +242,9 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
       return;
     }
     QString error;
-    if (!ReplaceGraspEdit(selected_grasp_, after, &error)) {
+    Grasp turned = after;
+    turned.quality = -1;  // The score was for the axes before the drag.
+    if (!ReplaceGraspEdit(selected_grasp_, turned, &error)) {
       Log("orient: " + error);
       SetGraspsInternal(model_.grasps);
     }
@@ -296,49 +300,64 @@ StudioWindow::~StudioWindow() {
 
 void StudioWindow::BuildMenus() {
   QMenu* file = menuBar()->addMenu("&File");
-  file->addAction("Open &capture...", this, [this] {
-    const QString dir = QFileDialog::getExistingDirectory(this, "Open capture folder");
-    QString error;
-    if (!dir.isEmpty() && !OpenCapture(dir, &error)) Fail("Cannot open the capture", error);
-  });
-  file->addAction("Open &model...", this, [this] {
-    const QString path =
-        QFileDialog::getOpenFileName(this, "Open model", QString(), "aerograsp models (*.agm)");
-    QString error;
-    if (!path.isEmpty() && !OpenModel(path, &error)) Fail("Cannot open the model", error);
-  });
+  QAction* open_capture = file->addAction(
+      "Open &capture...", this,
+      [this] {
+        const QString dir = ChooseFile("folder", "Open capture folder", ProposedDir(), QString());
+        QString error;
+        if (!dir.isEmpty() && !OpenCapture(dir, &error)) Fail("Cannot open the capture", error);
+      },
+      QKeySequence("Ctrl+Shift+O"));
+  open_capture->setObjectName("open_capture");
+  QAction* open_model = file->addAction(
+      "Open &model...", this,
+      [this] {
+        const QString path =
+            ChooseFile("open", "Open model", ProposedDir(), "aerograsp models (*.agm)");
+        QString error;
+        if (!path.isEmpty() && !OpenModel(path, &error) && !error.isEmpty())
+          Fail("Cannot open the model", error);
+      },
+      QKeySequence::Open);
+  open_model->setObjectName("open_model");
   recent_menu_ = file->addMenu("Open &recent");
   RefreshRecentMenu();
   file->addSeparator();
-  file->addAction(
+  QAction* save = file->addAction(
       "&Save", this,
       [this] {
-        QString path = model_path_;
-        if (path.isEmpty()) {
-          path = QFileDialog::getSaveFileName(this, "Save model", QString(), "*.agm");
-        }
+        if (!has_model_) return SayNoModel("save");
+        QString error;
+        if (!SaveCurrent(&error) && !error.isEmpty()) Fail("Cannot save the model", error);
+      },
+      QKeySequence::Save);
+  save->setObjectName("save");
+  QAction* save_as = file->addAction(
+      "Save &as...", this,
+      [this] {
+        if (!has_model_) return SayNoModel("save");
+        const QString path = ChooseSavePath("Save model as", "agm", "aerograsp models (*.agm)");
         QString error;
         if (!path.isEmpty() && !SaveModel(path, &error)) Fail("Cannot save the model", error);
       },
-      QKeySequence::Save);
-  file->addAction("Save &as...", this, [this] {
-    const QString path = QFileDialog::getSaveFileName(this, "Save model", QString(), "*.agm");
-    QString error;
-    if (!path.isEmpty() && !SaveModel(path, &error)) Fail("Cannot save the model", error);
-  });
+      QKeySequence::SaveAs);
+  save_as->setObjectName("save_as");
   QMenu* exports = file->addMenu("&Export");
   for (const char* kind : {"ply", "json", "colmap"}) {
-    exports->addAction(QString(kind).toUpper(), this, [this, kind] {
+    QAction* action = exports->addAction(QString(kind).toUpper(), this, [this, kind] {
       const QString k(kind);
+      if (!has_model_) return SayNoModel("export");
       const QString path =
-          k == "colmap" ? QFileDialog::getExistingDirectory(this, "COLMAP folder")
-                        : QFileDialog::getSaveFileName(this, "Export " + k, QString(), "*." + k);
+          k == "colmap"
+              ? ChooseFile("folder", "COLMAP folder", ProposedDir(), QString())
+              : ChooseSavePath("Export " + k.toUpper(), k, k.toUpper() + " (*." + k + ")");
       QString error;
       if (!path.isEmpty() && !ExportModel(k, path, &error)) Fail("Export failed", error);
     });
+    action->setObjectName(QString("export_") + kind);
   }
   file->addSeparator();
-  file->addAction("&Quit", this, &QWidget::close, QKeySequence::Quit);
+  file->addAction("&Quit", this, &QWidget::close, QKeySequence::Quit)->setObjectName("quit");
 
   QMenu* edit = menuBar()->addMenu("&Edit");
   QAction* undo = undo_->createUndoAction(this, "&Undo");
@@ -348,11 +367,78 @@ void StudioWindow::BuildMenus() {
   edit->addAction(undo);
   edit->addAction(redo);
 
+  QMenu* build = menuBar()->addMenu("&Build");
+  QAction* build_action = build->addAction(
+      "&Build the model", this,
+      [this] {
+        QString error;
+        if (!StartBuild(&error) && !error.isEmpty()) Fail("Cannot build", error);
+      },
+      QKeySequence("Ctrl+B"));
+  build_action->setObjectName("build");
+  build->addAction("&Cancel the build", this, [this] { CancelBuild(); })
+      ->setObjectName("cancel_build");
+
+  QMenu* help = menuBar()->addMenu("&Help");
+  help->addAction(
+          "&Workflow", this,
+          [this] {
+            ShowHelp(
+                "Workflow",
+                "<ol>"
+                "<li><b>Open a capture</b> (File &gt; Open capture, or drop its folder): the "
+                "Capture tab shows the frames, the rectified pair and the calibration.</li>"
+                "<li><b>Build</b> the model (Build tab, Ctrl+B): one bar per stage, Cancel "
+                "stops it; the quality report appears under the 3D view.</li>"
+                "<li><b>Check the model</b> in the 3D view: colouring, cameras, support plane, "
+                "coverage sphere; crop stray points with Crop box and Apply crop.</li>"
+                "<li><b>Add grasps</b> (Grasps tab): Place grasp and click a point, or Suggest "
+                "grasps and Accept; orient the selected one with its handle.</li>"
+                "<li><b>Verify</b> on a test capture (Verify tab): detection rate, pose plot, "
+                "timing.</li>"
+                "<li><b>Save</b> the model (Ctrl+S) and export it for the drone.</li>"
+                "</ol>");
+          })
+      ->setObjectName("help_workflow");
+  help->addAction(
+          "&Keyboard shortcuts", this,
+          [this] {
+            ShowHelp(
+                "Keyboard shortcuts",
+                "<table>"
+                "<tr><td>Ctrl+O</td><td>open a model</td></tr>"
+                "<tr><td>Ctrl+Shift+O</td><td>open a capture</td></tr>"
+                "<tr><td>Ctrl+S</td><td>save the model</td></tr>"
+                "<tr><td>Ctrl+Shift+S</td><td>save the model as</td></tr>"
+                "<tr><td>Ctrl+B</td><td>build the model</td></tr>"
+                "<tr><td>Ctrl+Z / Ctrl+Shift+Z</td><td>undo / redo a grasp or crop edit</td></tr>"
+                "<tr><td>Ctrl+Q</td><td>quit</td></tr>"
+                "<tr><td>mouse</td><td>left drag orbits, right drag or wheel zooms, middle drag "
+                "pans</td></tr>"
+                "</table>");
+          })
+      ->setObjectName("help_shortcuts");
+  help->addSeparator();
+  help->addAction(
+          "&About aerograsp studio", this,
+          [this] {
+            QMessageBox::about(
+                this, "About aerograsp studio",
+                QString(
+                    "<b>aerograsp studio %1</b><p>Builds metric 3D feature models of objects from "
+                    "stereo captures, places grasps on them and checks them with the online "
+                    "detector. The models (.agm) go to the drone.</p>")
+                    .arg(AEROGRASP_VERSION));
+          })
+      ->setObjectName("help_about");
+
   QToolBar* bar = addToolBar("View");
-  bar->addAction("Reset view", this, [this] {
-    scene_->ResetView();
-    RenderView();
-  });
+  bar->addAction("Reset view", this,
+                 [this] {
+                   scene_->ResetView();
+                   RenderView();
+                 })
+      ->setToolTip("Look at the whole model again from the front, above");
   auto* coloring = new QComboBox(bar);
   coloring->addItems({"image colour", "observation count"});
   coloring->setToolTip("Colour the model points by their image colour or by observation count");
@@ -366,22 +452,25 @@ void StudioWindow::BuildMenus() {
   size->setValue(scene_->point_size());
   size->setPrefix("point ");
   size->setSuffix(" px");
+  size->setToolTip("Size of the drawn model points, pixels");
   connect(size, QOverload<double>::of(&QDoubleSpinBox::valueChanged), this, [this](double v) {
     scene_->SetPointSize(v);
     RenderView();
   });
   bar->addWidget(size);
-  QAction* cameras = bar->addAction("Cameras");
-  cameras->setCheckable(true);
-  cameras->setChecked(true);
-  connect(cameras, &QAction::toggled, this, [this](bool on) {
+  cameras_action_ = bar->addAction("Cameras");
+  cameras_action_->setCheckable(true);
+  cameras_action_->setChecked(true);
+  cameras_action_->setToolTip("Draw the frustums of the cameras the model was built from");
+  connect(cameras_action_, &QAction::toggled, this, [this](bool on) {
     scene_->SetShowCameras(on);
     RenderView();
   });
-  QAction* plane = bar->addAction("Support plane");
-  plane->setCheckable(true);
-  plane->setChecked(true);
-  connect(plane, &QAction::toggled, this, [this](bool on) {
+  plane_action_ = bar->addAction("Support plane");
+  plane_action_->setCheckable(true);
+  plane_action_->setChecked(true);
+  plane_action_->setToolTip("Draw the support plane the object stands on (z = 0)");
+  connect(plane_action_, &QAction::toggled, this, [this](bool on) {
     scene_->SetShowPlane(on);
     RenderView();
   });
@@ -408,7 +497,9 @@ void StudioWindow::BuildMenus() {
   crop_action_->setCheckable(true);
   crop_action_->setToolTip("Show a box to drag; Apply crop keeps the points inside");
   connect(crop_action_, &QAction::toggled, this, [this](bool on) { ToggleCropBox(on); });
-  bar->addAction("Apply crop", this, [this] { ApplyCropBox(); });
+  apply_crop_action_ = bar->addAction("Apply crop", this, [this] { ApplyCropBox(); });
+  apply_crop_action_->setToolTip("Keep only the model points inside the crop box (one undo step)");
+  apply_crop_action_->setEnabled(false);  // Until the crop box is shown.
   orient_action_ = bar->addAction("Orient handle");
   orient_action_->setCheckable(true);
   orient_action_->setChecked(true);
@@ -452,14 +543,13 @@ QWidget* StudioWindow::BuildCaptureTab() {
 QWidget* StudioWindow::BuildBuildTab() {
   auto* page = new QWidget(this);
   auto* layout = new QVBoxLayout(page);
-  auto* scroll = new QScrollArea(page);
-  build_form_ = new OptionsForm(build_registry_.get(), scroll);
-  scroll->setWidget(build_form_);
-  scroll->setWidgetResizable(true);
-  layout->addWidget(scroll, 3);
+  // The buttons on top and the stage bars in a fixed-height scroll area: nothing moves while a
+  // build adds its stages.
   auto* buttons = new QHBoxLayout;
   build_button_ = new QPushButton("Build", page);
+  build_button_->setToolTip("Build the model of the open capture with these options (Ctrl+B)");
   cancel_button_ = new QPushButton("Cancel", page);
+  cancel_button_->setToolTip("Stop the running build; the open model stays");
   cancel_button_->setEnabled(false);
   auto* load = new QPushButton("Load options...", page);
   auto* save = new QPushButton("Save options...", page);
@@ -469,29 +559,42 @@ QWidget* StudioWindow::BuildBuildTab() {
   buttons->addWidget(load);
   buttons->addWidget(save);
   layout->addLayout(buttons);
+  auto* scroll = new QScrollArea(page);
+  build_form_ = new OptionsForm(build_registry_.get(), scroll);
+  scroll->setWidget(build_form_);
+  scroll->setWidgetResizable(true);
+  layout->addWidget(scroll, 3);
   connect(build_button_, &QPushButton::clicked, this, [this] {
     QString error;
-    if (!StartBuild(&error)) Fail("Cannot build", error);
+    if (!StartBuild(&error) && !error.isEmpty()) Fail("Cannot build", error);
   });
   connect(cancel_button_, &QPushButton::clicked, this, [this] { CancelBuild(); });
   connect(load, &QPushButton::clicked, this, [this] {
-    const QString path = QFileDialog::getOpenFileName(this, "Load options", QString(), "*.json");
+    const QString path = ChooseFile("open", "Load options", ProposedDir(), "options (*.json)");
     std::string error;
     if (!path.isEmpty() && !build_form_->LoadFile(path.toStdString(), &error)) {
       Fail("Cannot load the options", QString::fromStdString(error));
     }
   });
   connect(save, &QPushButton::clicked, this, [this] {
-    const QString path = QFileDialog::getSaveFileName(this, "Save options", QString(), "*.json");
+    const QString path = ChooseSavePath("Save options", "json", "options (*.json)");
     std::string error;
     if (!path.isEmpty() && !build_form_->SaveFile(path.toStdString(), &error)) {
       Fail("Cannot save the options", QString::fromStdString(error));
     }
   });
-  auto* stages = new QWidget(page);
+  auto* stages_scroll = new QScrollArea(page);
+  stages_scroll->setObjectName("stages");
+  stages_scroll->setWidgetResizable(true);
+  stages_scroll->setFixedHeight(150);
+  stages_scroll->setFrameShape(QFrame::NoFrame);
+  auto* stages = new QWidget(stages_scroll);
   stage_layout_ = new QVBoxLayout(stages);
-  stage_layout_->setContentsMargins(0, 0, 0, 0);
-  layout->addWidget(stages);
+  stage_layout_->setContentsMargins(0, 0, 4, 0);
+  stage_layout_->setSpacing(2);
+  stage_layout_->addStretch(1);
+  stages_scroll->setWidget(stages);
+  layout->addWidget(stages_scroll);
   log_ = new QPlainTextEdit(page);
   log_->setReadOnly(true);
   log_->setFont(QFont("monospace", 8));
@@ -542,10 +645,10 @@ QWidget* StudioWindow::BuildGraspTab() {
     try {
       Grasp n = MakeGrasp(g.name, g.position_in_object, a, c.normalized(), g.opening_width_m,
                           g.approach_distance_m);
-      n.quality = g.quality;
-      ReplaceGraspEdit(selected_grasp_, n, &error);
-    } catch (const Error& e) {
-      Log(e.what());
+      n.quality = -1;  // A suggestion's score held for its own axes only: not scored now.
+      if (!ReplaceGraspEdit(selected_grasp_, n, &error)) Fail("Grasp edit", error);
+    } catch (const std::exception& e) {
+      Fail("Grasp edit", e.what());
     }
   };
   connect(from_above, &QPushButton::clicked, this, [orient] { orient(0); });
@@ -569,6 +672,9 @@ QWidget* StudioWindow::BuildGraspTab() {
   gripper_width_->setSuffix(" mm");
   gripper_width_->setToolTip("gripper.max_opening_m: largest opening of the gripper");
   form->addRow("gripper max opening", gripper_width_);
+  new_grasp_width_->setMaximum(gripper_width_->value());
+  connect(gripper_width_, QOverload<double>::of(&QDoubleSpinBox::valueChanged), this,
+          [this](double mm) { new_grasp_width_->setMaximum(mm); });
   friction_ = new QDoubleSpinBox(page);
   friction_->setRange(0.01, 5);
   friction_->setSingleStep(0.05);
@@ -603,7 +709,8 @@ QWidget* StudioWindow::BuildVerifyTab() {
   auto* layout = new QVBoxLayout(page);
   auto* open = new QPushButton("Run the detector on a test capture...", page);
   connect(open, &QPushButton::clicked, this, [this] {
-    const QString dir = QFileDialog::getExistingDirectory(this, "Test capture");
+    if (!has_model_) return SayNoModel("verify");
+    const QString dir = ChooseFile("folder", "Test capture", ProposedDir(), QString());
     QString error;
     if (!dir.isEmpty() && !StartVerify(dir, &error)) Fail("Cannot verify", error);
   });
@@ -662,7 +769,7 @@ bool StudioWindow::OpenCapture(const QString& path, QString* error) {
   std::unique_ptr<Capture> capture;
   try {
     capture = Capture::Open(path.toStdString());
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     pair_view_->setText("Cannot open " + path + ":\n" + *error);
     calibration_text_->setPlainText(*error);
@@ -699,7 +806,7 @@ bool StudioWindow::OpenCapture(const QString& path, QString* error) {
       cv::resize(frame.left, small,
                  cv::Size(120, std::max(1, 120 * frame.left.rows / frame.left.cols)));
       thumb = ToQImage(small);
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {
       Log(QString("frame %1: %2").arg(i).arg(e.what()));
     }
     auto* item = new QListWidgetItem(QIcon(QPixmap::fromImage(thumb)),
@@ -765,6 +872,10 @@ void StudioWindow::ShowFramePair(int row) {
 bool StudioWindow::OpenModel(const QString& path, QString* error) {
   try {
     Model model = ReadModel(path.toStdString());
+    if (!MaybeSaveChanges()) {
+      error->clear();
+      return false;
+    }
     undo_->clear();
     suggestions_.clear();
     RefreshSuggestionTable();
@@ -779,7 +890,7 @@ bool StudioWindow::OpenModel(const QString& path, QString* error) {
             .arg(model_.grasps.size()));
     UpdateTitle();
     return true;
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     Log("model: " + *error);
     return false;
@@ -790,6 +901,9 @@ void StudioWindow::SetModelInternal(const Model& model, bool reset_view) {
   model_ = model;
   has_model_ = true;
   scene_->SetModel(model_);
+  // The toolbar switches say what is drawn: a new model follows them.
+  scene_->SetShowCameras(cameras_action_->isChecked());
+  scene_->SetShowPlane(plane_action_->isChecked());
   if (selected_grasp_ >= static_cast<int>(model_.grasps.size())) selected_grasp_ = -1;
   scene_->SetGrasps(model_.grasps, selected_grasp_, suggest_options_.gripper);
   if (reset_view) scene_->ResetView();
@@ -874,7 +988,12 @@ bool StudioWindow::StartBuild(QString* error) {
     *error = QString::fromStdString(message);
     return false;
   }
-  while (QLayoutItem* item = stage_layout_->takeAt(0)) {
+  if (!MaybeSaveChanges()) {
+    error->clear();
+    return false;
+  }
+  while (stage_layout_->count() > 1) {  // The stage rows of the last build; the stretch stays.
+    QLayoutItem* item = stage_layout_->takeAt(0);
     delete item->widget();
     delete item;
   }
@@ -897,7 +1016,14 @@ bool StudioWindow::StartBuild(QString* error) {
             bar->setRange(0, static_cast<int>(total));
             h->addWidget(label);
             h->addWidget(bar, 1);
-            stage_layout_->addWidget(row);
+            stage_layout_->insertWidget(stage_layout_->count() - 1, row);
+            QMetaObject::invokeMethod(
+                this,
+                [this, row = QPointer<QWidget>(row)] {
+                  auto* scroll = findChild<QScrollArea*>("stages");
+                  if (scroll && row) scroll->ensureWidgetVisible(row);
+                },
+                Qt::QueuedConnection);
             stage_bar_ = bar;
             Log("[" + stage + "]");
           });
@@ -935,6 +1061,8 @@ void StudioWindow::CancelBuild() {
   }
 }
 
+QProgressBar* StudioWindow::stage_bar() const { return stage_bar_.data(); }
+
 bool StudioWindow::building() const { return build_worker_ && build_worker_->thread; }
 
 void StudioWindow::OnBuildDone() {
@@ -954,8 +1082,10 @@ void StudioWindow::OnBuildDone() {
   bool ok = false;
   if (worker->cancelled) {
     last_build_message_ = "build cancelled";
+    if (stage_bar_) stage_bar_->setFormat("cancelled");  // Not a bar left at its last percent.
   } else if (!worker->error.empty()) {
     last_build_message_ = "build failed: " + QString::fromStdString(worker->error);
+    if (stage_bar_) stage_bar_->setFormat("failed");
   } else {
     ok = true;
     undo_->clear();
@@ -966,7 +1096,7 @@ void StudioWindow::OnBuildDone() {
     dirty_ = true;
     last_build_message_ =
         QString("built %1 points, %2 views").arg(model_.num_points()).arg(model_.views.size());
-    Log(QString::fromStdString(worker->result->summary.ToJson().dump()));
+    Log(QString::fromStdString(FormatBuildSummary(worker->result->summary.ToJson())).trimmed());
     WriteAutosave();
   }
   Log(last_build_message_);
@@ -1029,7 +1159,7 @@ int StudioWindow::PlaceGraspAt(const QPoint& pos) {
   try {
     g = MakeGrasp(UniqueGraspName(model_, "grasp"), p, {0, 0, -1}, {1, 0, 0},
                   new_grasp_width_->value() / 1000.0);
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     Log(e.what());
     return -1;
   }
@@ -1046,12 +1176,13 @@ int StudioWindow::PlaceGraspAt(const QPoint& pos) {
 }
 
 bool StudioWindow::AddGraspEdit(const Grasp& grasp, QString* error) {
+  if (!CheckOpening(grasp, error)) return false;
   std::vector<Grasp> after = model_.grasps;
   Model check;
   check.grasps = model_.grasps;
   try {
     AddGrasp(&check, grasp);
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1069,8 +1200,13 @@ bool StudioWindow::ReplaceGraspEdit(int index, const Grasp& grasp, QString* erro
   }
   try {
     grasp.Validate();
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
+    return false;
+  }
+  // A grasp read from a file wider than the gripper can still be turned or renamed.
+  if (grasp.opening_width_m != model_.grasps[index].opening_width_m &&
+      !CheckOpening(grasp, error)) {
     return false;
   }
   for (size_t i = 0; i < model_.grasps.size(); ++i) {
@@ -1104,7 +1240,7 @@ bool StudioWindow::CropEdit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi
   try {
     const size_t removed = CropModelToBox(&after, lo, hi);
     Log(QString("crop removed %1 of %2 points").arg(removed).arg(model_.num_points()));
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1131,6 +1267,11 @@ void StudioWindow::ToggleCropBox(bool on) {
     rep->PlaceWidget(bounds);
   }
   box_widget_->SetEnabled(on && has_model_ ? 1 : 0);
+  apply_crop_action_->setEnabled(on && has_model_);
+  if (on && !has_model_) {
+    crop_action_->setChecked(false);
+    SayNoModel("crop");
+  }
   RenderView();
 }
 
@@ -1230,19 +1371,20 @@ void StudioWindow::OnGraspCellChanged(int row, int column) {
   if (ok) {
     try {
       Grasp g = MakeGrasp(name, position, approach, closing, opening, old.approach_distance_m);
-      g.quality = old.quality;
+      // A rename keeps the score; a moved, turned or resized grasp is not scored any more.
+      g.quality = column == kName ? old.quality : -1;
       QMetaObject::invokeMethod(
           this,
           [this, row, g] {
             QString e;
             if (!ReplaceGraspEdit(row, g, &e)) {
-              Log("grasp edit: " + e);
               RefreshGraspTable();
+              Fail("Grasp edit", e);
             }
           },
           Qt::QueuedConnection);
       return;
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {
       error = e.what();
     }
   }
@@ -1268,7 +1410,7 @@ bool StudioWindow::SuggestGraspsNow(QString* error) {
             .arg(r.antipodal_pairs)
             .arg(r.rejected_plane)
             .arg(r.seconds, 0, 'f', 2));
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1314,12 +1456,16 @@ bool StudioWindow::AcceptSuggestion(int index, QString* error) {
   }
   Grasp g = suggestions_[index].grasp;
   g.name = UniqueGraspName(model_, g.name);
-  return AddGraspEdit(g, error);
+  if (!AddGraspEdit(g, error)) return false;
+  // Accepted: now a grasp of the model, drawn as such and no longer offered.
+  suggestions_.erase(suggestions_.begin() + index);
+  RefreshSuggestionTable();
+  return true;
 }
 
 bool StudioWindow::StartVerify(const QString& path, QString* error) {
   if (!has_model_) {
-    *error = "open or build a model first";
+    *error = "no model open: open or build a model first";
     return false;
   }
   if (verify_worker_) {
@@ -1337,7 +1483,7 @@ bool StudioWindow::StartVerify(const QString& path, QString* error) {
     verify_capture_ = Capture::Open(path.toStdString(), verify_capture_options_);
     verify_rectified_ =
         std::make_unique<RectifiedStereo>(RectifiedStereo::Compute(verify_capture_->calibration()));
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1444,7 +1590,7 @@ bool StudioWindow::SaveModel(const QString& path, QString* error) {
   }
   try {
     WriteModel(model_, path.toStdString());
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1456,6 +1602,111 @@ bool StudioWindow::SaveModel(const QString& path, QString* error) {
   Log("saved " + path);
   UpdateTitle();
   return true;
+}
+
+bool StudioWindow::SaveCurrent(QString* error) {
+  if (!has_model_) {
+    *error = "no model open";
+    return false;
+  }
+  QString path = model_path_;
+  if (path.isEmpty()) path = ChooseSavePath("Save model", "agm", "aerograsp models (*.agm)");
+  if (path.isEmpty()) {  // The dialog was cancelled.
+    error->clear();
+    return false;
+  }
+  return SaveModel(path, error);
+}
+
+bool StudioWindow::MaybeSaveChanges() {
+  if (!has_model_ || !dirty_ || !settings_.ask_unsaved) return true;
+  const QString name = model_path_.isEmpty()
+                           ? QString::fromStdString(model_.name) + " (not saved yet)"
+                           : QFileInfo(model_path_).fileName();
+  QMessageBox box(QMessageBox::Question, "Unsaved changes", "Save changes to " + name + "?",
+                  QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel, this);
+  box.setInformativeText("The model has edits that are not saved; they are lost otherwise.");
+  box.setDefaultButton(QMessageBox::Save);
+  const int answer = box.exec();
+  if (answer == QMessageBox::Discard) return true;
+  if (answer == QMessageBox::Save) {
+    QString error;
+    if (SaveCurrent(&error)) return true;
+    if (!error.isEmpty()) Fail("Cannot save the model", error);
+    return false;
+  }
+  statusBar()->showMessage("cancelled: the model and its edits stay open", 8000);
+  return false;
+}
+
+QString StudioWindow::ProposedDir() const {
+  if (!model_path_.isEmpty()) return QFileInfo(model_path_).absolutePath();
+  if (capture_) {
+    return QFileInfo(QDir::cleanPath(QString::fromStdString(capture_->path()))).absolutePath();
+  }
+  return QDir::homePath();
+}
+
+QString StudioWindow::ProposedPath(const QString& ext) const {
+  QString name = has_model_ ? QString::fromStdString(model_.name) : QString();
+  if (name.isEmpty() && capture_) {
+    name = QFileInfo(QDir::cleanPath(QString::fromStdString(capture_->path()))).completeBaseName();
+  }
+  name.replace(QRegularExpression("[^A-Za-z0-9._-]+"), "_");
+  if (name.isEmpty()) name = "model";
+  return QDir(ProposedDir()).filePath(name + "." + ext);
+}
+
+QString StudioWindow::ChooseFile(const QString& kind, const QString& title, const QString& proposed,
+                                 const QString& filter) {
+  if (settings_.choose_file) return settings_.choose_file(kind, title, proposed);
+  if (kind == "open") return QFileDialog::getOpenFileName(this, title, proposed, filter);
+  if (kind == "folder") return QFileDialog::getExistingDirectory(this, title, proposed);
+  return QFileDialog::getSaveFileName(this, title, proposed, filter);
+}
+
+QString StudioWindow::ChooseSavePath(const QString& title, const QString& ext,
+                                     const QString& filter) {
+  QString path;
+  if (settings_.choose_file) {
+    path = settings_.choose_file("save", title, ProposedPath(ext));
+  } else {
+    QFileDialog dialog(this, title, ProposedPath(ext), filter);
+    dialog.setAcceptMode(QFileDialog::AcceptSave);
+    dialog.setDefaultSuffix(ext);  // The dialog's overwrite check sees the full name.
+    dialog.selectFile(ProposedPath(ext));
+    if (dialog.exec() == QDialog::Accepted && !dialog.selectedFiles().isEmpty())
+      path = dialog.selectedFiles().first();
+  }
+  if (!path.isEmpty() && !path.endsWith("." + ext, Qt::CaseInsensitive)) path += "." + ext;
+  return path;
+}
+
+void StudioWindow::SayNoModel(const QString& action) {
+  const QString message = "No model open: open or build a model to " + action + ".";
+  Log(message);
+  statusBar()->showMessage(message, 10000);
+  if (settings_.show_dialogs) QMessageBox::information(this, "No model open", message);
+}
+
+double StudioWindow::gripper_max_opening_m() const { return gripper_width_->value() / 1000.0; }
+
+bool StudioWindow::CheckOpening(const Grasp& grasp, QString* error) const {
+  const double max = gripper_max_opening_m();
+  if (grasp.opening_width_m <= max + 1e-9) return true;
+  *error = QString(
+               "%1: opening %2 mm is wider than the gripper's largest opening, %3 mm "
+               "(Grasps tab: gripper max opening)")
+               .arg(QString::fromStdString(grasp.name))
+               .arg(1000 * grasp.opening_width_m, 0, 'f', 1)
+               .arg(1000 * max, 0, 'f', 1);
+  return false;
+}
+
+void StudioWindow::ShowHelp(const QString& title, const QString& text) {
+  QMessageBox box(QMessageBox::NoIcon, title, text, QMessageBox::Close, this);
+  box.setTextFormat(Qt::RichText);
+  box.exec();
 }
 
 bool StudioWindow::ExportModel(const QString& kind, const QString& path, QString* error) {
@@ -1474,7 +1725,7 @@ bool StudioWindow::ExportModel(const QString& kind, const QString& path, QString
       *error = "unknown export " + kind;
       return false;
     }
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
@@ -1494,7 +1745,7 @@ void StudioWindow::WriteAutosave() {
   try {
     WriteModel(model_, autosave_path().toStdString());
     WriteFileAtomic((autosave_path() + ".source").toStdString(), model_path_.toStdString());
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     Log(QString("autosave: ") + e.what());
   }
 }
@@ -1556,7 +1807,7 @@ void StudioWindow::RefreshRecentMenu() {
   for (const QString& path : recent_files()) {
     recent_menu_->addAction(path, this, [this, path] {
       QString error;
-      if (!OpenPath(path, &error)) Fail("Cannot open " + path, error);
+      if (!OpenPath(path, &error) && !error.isEmpty()) Fail("Cannot open " + path, error);
     });
   }
 }
@@ -1590,14 +1841,9 @@ bool StudioWindow::SaveScreenshot(const QString& path, QString* error) {
 }
 
 void StudioWindow::closeEvent(QCloseEvent* event) {
-  if (dirty_ && has_model_ && settings_.show_dialogs) {
-    const auto answer =
-        QMessageBox::question(this, "Unsaved model", "The model has unsaved changes. Quit anyway?",
-                              QMessageBox::Yes | QMessageBox::No);
-    if (answer != QMessageBox::Yes) {
-      event->ignore();
-      return;
-    }
+  if (!MaybeSaveChanges()) {
+    event->ignore();
+    return;
   }
   ClearAutosave();
   event->accept();
@@ -1612,7 +1858,7 @@ void StudioWindow::dropEvent(QDropEvent* event) {
   if (urls.isEmpty()) return;
   QString error;
   const QString path = urls.first().toLocalFile();
-  if (!OpenPath(path, &error)) Fail("Cannot open " + path, error);
+  if (!OpenPath(path, &error) && !error.isEmpty()) Fail("Cannot open " + path, error);
 }
 
 }  // namespace aerograsp

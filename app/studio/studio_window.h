@@ -28,8 +28,12 @@
 //            timing per frame, and the detection rate.
 // Every grasp edit (place, table edit, drag, rename, delete, accept, crop) is one QUndoCommand;
 // after each edit the model is autosaved (autosave_path()) and offered back at the next start
-// when the studio ended without saving. Recent files live in QSettings under
-// StudioSettings::settings_organization / settings_application.
+// when the studio ended without saving. Replacing an edited model (Build, Open, Open recent, a
+// drop, Quit) first asks "Save changes to X?" with Save / Discard / Cancel (MaybeSaveChanges).
+// File dialogs propose `<model name>.<ext>` beside the model (or beside the capture of a new
+// build) and add the extension when it is missing. Recent files live in QSettings under
+// StudioSettings::settings_organization / settings_application. Slots catch std::exception
+// (library errors, OpenCV's included) and show the message.
 #pragma once
 
 #include <functional>
@@ -82,6 +86,13 @@ struct StudioSettings {
   QString settings_application = "aerograsp-studio";
   // When set, answers "restore the autosave of `source`?" instead of a dialog (tests).
   std::function<bool(const QString& source)> restore_autosave;
+  // Ask "Save changes to X?" before an edited model is replaced or the window closes (off in
+  // tests unless a test answers the question: the edits are then discarded).
+  bool ask_unsaved = true;
+  // When set, answers the file dialogs instead of QFileDialog (tests): `kind` is "save", "open"
+  // or "folder", `proposed` the path the dialog would start at; empty = cancelled.
+  std::function<QString(const QString& kind, const QString& title, const QString& proposed)>
+      choose_file;
 };
 
 class StudioWindow : public QMainWindow {
@@ -95,13 +106,15 @@ class StudioWindow : public QMainWindow {
   // Opens a capture folder (or side-by-side video). On failure returns false with Capture::Open's
   // message in *error (also shown in the Capture tab).
   bool OpenCapture(const QString& path, QString* error);
-  // Opens a model file (.agm).
+  // Opens a model file (.agm). Asks first when the open model has unsaved edits (MaybeSaveChanges);
+  // false with an empty *error when that was cancelled.
   bool OpenModel(const QString& path, QString* error);
   // Opens either (a path ending in .agm is a model).
   bool OpenPath(const QString& path, QString* error);
 
   // Starts building the open capture with the Build form's options (returns false with a message
-  // when there is no capture, a build runs already or the form has a bad value).
+  // when there is no capture, a build runs already or the form has a bad value; with an empty
+  // message when the question about unsaved edits was cancelled).
   bool StartBuild(QString* error);
   void CancelBuild();
   bool building() const;
@@ -147,6 +160,17 @@ class StudioWindow : public QMainWindow {
   const DetectorOptions& verify_detector_options() const { return verify_used_options_; }
 
   bool SaveModel(const QString& path, QString* error);
+  // File > Save: to the model's file, or to a file chosen in the dialog (false with an empty
+  // *error when that was cancelled).
+  bool SaveCurrent(QString* error);
+  // When the model has unsaved edits: "Save changes to X?" Save (then true if saved), Discard
+  // (true) or Cancel (false). True when there is nothing to save or ask_unsaved is off.
+  bool MaybeSaveChanges();
+  // Where a file dialog starts: `<model name>.<ext>` beside the model file, or beside the capture
+  // (a new build), else in the home folder.
+  QString ProposedPath(const QString& ext) const;
+  // The largest grasp opening the Grasps tab's gripper allows, m.
+  double gripper_max_opening_m() const;
   bool ExportModel(const QString& kind, const QString& path, QString* error);  // ply|colmap|json
 
   // Renders the whole window to a PNG.
@@ -158,6 +182,9 @@ class StudioWindow : public QMainWindow {
   QVTKOpenGLNativeWidget* view() const { return view_; }
   QUndoStack* undo_stack() const { return undo_; }
   OptionsForm* build_form() const { return build_form_; }
+  QPlainTextEdit* build_log() const { return log_; }
+  QProgressBar* stage_bar() const;  // The running (or last) stage's bar.
+  QTableWidget* grasp_table() const { return grasp_table_; }
   QTabWidget* tabs() const { return tabs_; }
   const std::vector<std::string>& frame_names() const { return frame_names_; }
   QString autosave_path() const;
@@ -213,6 +240,16 @@ class StudioWindow : public QMainWindow {
   void ApplyCropBox();
   void UpdateGraspHandle();
   void UpdateQualityPanel();
+  QString ChooseFile(const QString& kind, const QString& title, const QString& proposed,
+                     const QString& filter);
+  // A save dialog proposing ProposedPath(ext); adds ".ext" when the chosen name lacks it.
+  QString ChooseSavePath(const QString& title, const QString& ext, const QString& filter);
+  QString ProposedDir() const;
+  // "No model open" in the status bar, the log and (show_dialogs) a message box.
+  void SayNoModel(const QString& action);
+  // Refuses an opening wider than the gripper's (message in *error).
+  bool CheckOpening(const Grasp& grasp, QString* error) const;
+  void ShowHelp(const QString& title, const QString& text);
 
   StudioSettings settings_;
   std::unique_ptr<ModelScene> scene_;
@@ -251,6 +288,9 @@ class StudioWindow : public QMainWindow {
   QAction* crop_action_ = nullptr;
   QAction* orient_action_ = nullptr;
   QAction* coverage_action_ = nullptr;
+  QAction* cameras_action_ = nullptr;
+  QAction* plane_action_ = nullptr;
+  QAction* apply_crop_action_ = nullptr;
   QLabel* quality_panel_ = nullptr;
   std::unique_ptr<GraspHandle> grasp_handle_;
 
