@@ -1082,10 +1082,16 @@ void StudioWindow::OnBuildDone() {
   bool ok = false;
   if (worker->cancelled) {
     last_build_message_ = "build cancelled";
-    if (stage_bar_) stage_bar_->setFormat("cancelled");  // Not a bar left at its last percent.
+    if (stage_bar_) {  // Not a bar left at its last percent.
+      if (stage_bar_->value() < stage_bar_->minimum()) stage_bar_->setValue(stage_bar_->minimum());
+      stage_bar_->setFormat("cancelled");
+    }
   } else if (!worker->error.empty()) {
     last_build_message_ = "build failed: " + QString::fromStdString(worker->error);
-    if (stage_bar_) stage_bar_->setFormat("failed");
+    if (stage_bar_) {
+      if (stage_bar_->value() < stage_bar_->minimum()) stage_bar_->setValue(stage_bar_->minimum());
+      stage_bar_->setFormat("failed");
+    }
   } else {
     ok = true;
     undo_->clear();
