@@ -39,6 +39,7 @@
 #include <QPushButton>
 #include <QRegularExpression>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QSettings>
 #include <QSplitter>
 #include <QStandardPaths>
@@ -532,6 +533,7 @@ QWidget* StudioWindow::BuildCaptureTab() {
   pair_view_->setWordWrap(true);
   layout->addWidget(pair_view_, 2);
   pair_caption_ = new QLabel(page);
+  pair_caption_->setWordWrap(true);
   layout->addWidget(pair_caption_);
   calibration_text_ = new QPlainTextEdit(page);
   calibration_text_->setReadOnly(true);
@@ -586,7 +588,9 @@ QWidget* StudioWindow::BuildBuildTab() {
   auto* stages_scroll = new QScrollArea(page);
   stages_scroll->setObjectName("stages");
   stages_scroll->setWidgetResizable(true);
-  stages_scroll->setFixedHeight(150);
+  // Room for the seven stages of a build without scrolling; more scroll.
+  const int stage_row = std::max(QProgressBar().sizeHint().height(), fontMetrics().height()) + 2;
+  stages_scroll->setFixedHeight(7 * stage_row + 2);
   stages_scroll->setFrameShape(QFrame::NoFrame);
   auto* stages = new QWidget(stages_scroll);
   stage_layout_ = new QVBoxLayout(stages);
@@ -594,6 +598,10 @@ QWidget* StudioWindow::BuildBuildTab() {
   stage_layout_->setSpacing(2);
   stage_layout_->addStretch(1);
   stages_scroll->setWidget(stages);
+  // The newest stage stays in sight.
+  QScrollBar* stages_bar = stages_scroll->verticalScrollBar();
+  connect(stages_bar, &QScrollBar::rangeChanged, stages_bar,
+          [stages_bar](int, int max) { stages_bar->setValue(max); });
   layout->addWidget(stages_scroll);
   log_ = new QPlainTextEdit(page);
   log_->setReadOnly(true);
@@ -1017,13 +1025,6 @@ bool StudioWindow::StartBuild(QString* error) {
             h->addWidget(label);
             h->addWidget(bar, 1);
             stage_layout_->insertWidget(stage_layout_->count() - 1, row);
-            QMetaObject::invokeMethod(
-                this,
-                [this, row = QPointer<QWidget>(row)] {
-                  auto* scroll = findChild<QScrollArea*>("stages");
-                  if (scroll && row) scroll->ensureWidgetVisible(row);
-                },
-                Qt::QueuedConnection);
             stage_bar_ = bar;
             Log("[" + stage + "]");
           });
@@ -1431,6 +1432,10 @@ bool StudioWindow::SuggestGraspsNow(QString* error) {
 }
 
 void StudioWindow::RefreshSuggestionTable() {
+  // The old Accept buttons go with deleteLater (one may be the button being clicked): hidden now.
+  for (int r = 0; r < suggestion_table_->rowCount(); ++r) {
+    if (QWidget* button = suggestion_table_->cellWidget(r, 4)) button->hide();
+  }
   suggestion_table_->setRowCount(static_cast<int>(suggestions_.size()));
   std::vector<Grasp> grasps;
   for (size_t i = 0; i < suggestions_.size(); ++i) {
