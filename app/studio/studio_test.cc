@@ -1080,6 +1080,24 @@ TEST(Studio, UnsavedEditsAskBeforeBuildOpenAndClose) {
   ASSERT_TRUE(w.WaitForBuild(60000));
   EXPECT_EQ(dialogs, 0);  // The model has its file: Save asked for no name.
 
+  // Edited while a build runs: the end of the build asks; Cancel keeps the edited model.
+  const size_t grasps = w.model().grasps.size();
+  answer = AnswerNextMessageBox(QMessageBox::Discard);
+  QTest::mouseClick(build, Qt::LeftButton);
+  ASSERT_TRUE(w.building());
+  ASSERT_TRUE(
+      w.AddGraspEdit(MakeGrasp("three", {0.0, 0.02, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.11), &error))
+      << error.toStdString();
+  QTest::qWait(50);  // The first question (Discard at the start) is answered by now.
+  ASSERT_TRUE(answer->shown);
+  answer = AnswerNextMessageBox(QMessageBox::Cancel);
+  ASSERT_TRUE(w.WaitForBuild(240000));
+  EXPECT_TRUE(answer->shown);
+  EXPECT_EQ(w.model().name, "true-box");
+  EXPECT_EQ(w.model().grasps.size(), grasps + 1);
+  EXPECT_NE(w.last_build_message().indexOf("not loaded"), -1)
+      << w.last_build_message().toStdString();
+
   // Close: Cancel keeps the window open, Discard closes it.
   answer = AnswerNextMessageBox(QMessageBox::Cancel);
   EXPECT_FALSE(w.close());

@@ -281,6 +281,7 @@ StudioWindow::StudioWindow(const StudioSettings& settings, QWidget* parent)
   BuildMenus();
   statusBar()->showMessage("Open a capture folder (File > Open capture, or drop it here)");
   connect(undo_, &QUndoStack::cleanChanged, this, [this](bool) { UpdateTitle(); });
+  connect(undo_, &QUndoStack::indexChanged, this, [this](int) { ++edits_; });
   if (settings_.ask_restore_autosave) {
     QMetaObject::invokeMethod(
         this, [this] { OfferAutosave(); }, Qt::QueuedConnection);
@@ -1000,6 +1001,7 @@ bool StudioWindow::StartBuild(QString* error) {
     error->clear();
     return false;
   }
+  edits_at_build_start_ = edits_;
   while (stage_layout_->count() > 1) {  // The stage rows of the last build; the stretch stays.
     QLayoutItem* item = stage_layout_->takeAt(0);
     delete item->widget();
@@ -1093,6 +1095,9 @@ void StudioWindow::OnBuildDone() {
       if (stage_bar_->value() < stage_bar_->minimum()) stage_bar_->setValue(stage_bar_->minimum());
       stage_bar_->setFormat("failed");
     }
+  } else if (edits_ != edits_at_build_start_ && !MaybeSaveChanges()) {
+    // Edited while the build ran and the question was cancelled: those edits win.
+    last_build_message_ = "built model not loaded: the model edited during the build stays open";
   } else {
     ok = true;
     undo_->clear();

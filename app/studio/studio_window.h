@@ -302,6 +302,8 @@ class StudioWindow : public QMainWindow {
   bool has_model_ = false;
   QString model_path_;
   bool dirty_ = false;
+  quint64 edits_ = 0;                 // Undo stack moves (edits, undo, redo, clear).
+  quint64 edits_at_build_start_ = 0;  // A build asks again at its end when the model was edited.
   int selected_grasp_ = -1;
   std::vector<GraspSuggestion> suggestions_;
   GraspSuggestOptions suggest_options_;
