@@ -1,7 +1,9 @@
 // The studio end to end under Xvfb: open a capture, build, place a grasp with a simulated click on
 // the 3D view, undo/redo, save and reload, suggest and accept, cancel a build, verify on a test
-// capture, the quality panel and the coverage sphere. Screenshots are kept in
-// <build>/test-artifacts/.
+// capture, the quality panel and the coverage sphere; the Save/Discard/Cancel question before
+// unsaved edits are replaced (modal boxes answered by a timer, file dialogs through
+// StudioSettings::choose_file), the file names proposed, the gripper limit, the toolbar's state,
+// the Help menu and a Build tab that stays put. Screenshots are kept in <build>/test-artifacts/.
 #include <cstdlib>
 #include <filesystem>
 #include <random>

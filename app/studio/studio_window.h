@@ -3,21 +3,26 @@
 //
 // Layout: the 3D view (viewer/scene.h in a QVTKOpenGLNativeWidget) in the centre with a toolbar
 // (colouring, point size, cameras, plane, coverage sphere, reset view, place-grasp mode, crop
-// box) and, below it, the quality panel: the model's quality report (modeling/quality.h
-// BuildQuality::Summary, the verdict coloured, PARTIAL models flagged) or, for a model written
-// before builds stored one, a line saying there is none. The toolbar's "Coverage sphere" draws the
-// report's sphere of viewing directions around the model (viewer/coverage_sphere.h); it is off at
-// start and, like the other view switches, not kept between sessions. On the right a tab
-// widget:
+// box; each with a tooltip, the switches always saying what is drawn, Apply crop enabled only
+// while the box is shown) and, below it, the quality panel: the model's quality report
+// (modeling/quality.h BuildQuality::Summary, the verdict coloured, PARTIAL models flagged) or, for
+// a model written before builds stored one, a line saying there is none. The toolbar's "Coverage
+// sphere" draws the report's sphere of viewing directions around the model
+// (viewer/coverage_sphere.h); it is off at start and, like the other view switches, not kept
+// between sessions. On the right a tab widget:
 //   Capture  frame thumbnails, the rectified pair of the selected frame with its stable stereo
 //            features (modeling/runtime/stereo_features.h), the calibration summary; a capture
 //            that cannot be opened shows Capture::Open's message (the command line's).
 //   Build    the form of every `aerograsp build` option generated from BuildOptions::Register
-//            (options_form.h), Build/Cancel, a progress bar per stage and the log. The build runs
-//            in a worker thread; Cancel calls Progress::RequestCancel.
+//            (options_form.h) under the Build/Cancel buttons, a progress bar per stage in an area
+//            of fixed height (nothing moves while a build runs; a cancelled or failed stage says
+//            so) and the log, which ends with the build summary in words (app/build_summary.h).
+//            The build runs in a worker thread; Cancel calls Progress::RequestCancel.
 //   Grasps   the model's grasps as an editable table (name, position, approach, closing, opening;
-//            edits are checked with MakeGrasp), delete, and the suggestions (modeling/grasp) with
-//            their scores, each accepted with one click. The selected grasp carries an
+//            edits are checked with MakeGrasp, openings against the gripper's largest; a moved,
+//            turned or resized grasp loses its suggestion score), delete, and the suggestions
+//            (modeling/grasp) with their scores, each accepted with one click (it then leaves the
+//            list). The selected grasp carries an
 //            orientation handle in the 3D view (viewer/grasp_handle.h): drag the blue sphere to
 //            aim the approach axis, the red one to turn the closing axis; the gripper follows
 //            live and the release is one undo step.
@@ -26,6 +31,8 @@
 //            Capture/Detector/StereoMatch/ArmOptions::Register (the command's own registration):
 //            each frame with its Figure-6 overlay, x/y/z of the pose over the frames, inliers and
 //            timing per frame, and the detection rate.
+// Menus: File (open, recent, save, export), Edit (undo/redo), Build (Ctrl+B), Help (workflow,
+// shortcuts, about).
 // Every grasp edit (place, table edit, drag, rename, delete, accept, crop) is one QUndoCommand;
 // after each edit the model is autosaved (autosave_path()) and offered back at the next start
 // when the studio ended without saving. Replacing an edited model (Build, Open, Open recent, a
