@@ -508,7 +508,8 @@ PYBIND11_MODULE(_aerograsp, m) {
       .def_readonly("position_m", &Grasp::position_in_object, "Centre between the fingertips, m.")
       .def_readonly("approach", &Grasp::approach_in_object, "Approach axis (unit).")
       .def_readonly("closing", &Grasp::closing_in_object, "Closing axis (unit).")
-      .def_readonly("opening_width_m", &Grasp::opening_width_m, "Gripper opening before closing, m.")
+      .def_readonly("opening_width_m", &Grasp::opening_width_m,
+                    "Gripper opening before closing, m.")
       .def_readonly("approach_distance_m", &Grasp::approach_distance_m, "Pre-grasp stand-off, m.")
       .def_readonly("quality", &Grasp::quality, "In [0, 1]; negative = not scored.")
       .def_property_readonly("object_from_grasp", &Grasp::ObjectFromGrasp,
