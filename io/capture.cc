@@ -17,6 +17,7 @@
 #include "io/error.h"
 #include "io/image_file.h"
 #include "io/options.h"
+#include "io/ros2_bag.h"
 
 namespace aerograsp {
 namespace {
@@ -354,7 +355,9 @@ FoundCalibration ReadFolderCalibration(const fs::path& dir, int width, int heigh
   return out;
 }
 
-// Warnings every capture gets from its calibration.
+}  // namespace
+
+// Warnings every capture gets from its calibration (declared in io/ros2_bag.h, which uses it too).
 void AddCalibrationWarnings(const StereoCalibration& c, const std::string& calibration_format,
                             std::vector<std::string>* warnings) {
   const double b = c.BaselineM();
@@ -377,6 +380,8 @@ void AddCalibrationWarnings(const StereoCalibration& c, const std::string& calib
                         "labelled left and right look swapped; disparities will be negative");
   }
 }
+
+namespace {
 
 // ---------------------------------------------------------------------------------------------
 // Layouts.
@@ -719,6 +724,14 @@ bool CaptureOptions::Check(std::string* error) const {
     if (error) *error = "capture.calib_unit must be positive (metres per calibration unit)";
     return false;
   }
+  if (!(stamp_tolerance_ms >= 0) || !std::isfinite(stamp_tolerance_ms)) {
+    if (error) *error = "capture.stamp_tolerance_ms must be >= 0 (milliseconds)";
+    return false;
+  }
+  if (left_topic.empty() != right_topic.empty()) {
+    if (error) *error = "capture.left_topic and capture.right_topic must be given together";
+    return false;
+  }
   return true;
 }
 
@@ -735,6 +748,19 @@ void CaptureOptions::Register(OptionRegistry* registry) {
   registry->Add("capture.masks", &masks,
                 "Folder of per-image masks, COLMAP's names (left/000012.png.png; black = ignore), "
                 "relative to the capture folder; default: masks/ when present");
+  registry->Add(
+      "capture.left_topic", &left_topic,
+      "ROS 2 bag: the left image topic (Image or CompressedImage); default: the first "
+      "known stereo pair present (ZED, RealSense infra1/2, EuRoC cam0/1, .../left|right)");
+  registry->Add("capture.right_topic", &right_topic,
+                "ROS 2 bag: the right image topic (with --capture.left_topic)");
+  registry
+      ->Add("capture.stamp_tolerance_ms", &stamp_tolerance_ms,
+            "ROS 2 bag: largest difference of a left and a right header stamp in one pair, ms")
+      .Min(0);
+  registry->Add("capture.calibration", &calibration,
+                "ROS 2 bag: calibration file used instead of the CameraInfo topics "
+                "(calibration.yaml, Kalibr camchain*.yaml, ZED SN*.conf)");
 }
 
 StereoFrame Capture::Read(size_t i) const {
@@ -806,6 +832,11 @@ namespace {
 // Detects the layout of `p` and opens it (without masks).
 std::unique_ptr<Capture> OpenLayout(const fs::path& p, const CaptureOptions& options) {
   const std::string path = p.string();
+  if (IsRos2Bag(path)) return OpenRos2Bag(path, options);
+  if (!options.calibration.empty()) {
+    throw Error("capture.calibration is used for ROS 2 bags only; " + path +
+                " is not one (other layouts read the calibration in the capture folder)");
+  }
   if (fs::is_regular_file(p)) {
     if (!IsVideoFile(p)) {
       throw Error(path + ": not a capture folder or a side-by-side video (.mp4, .avi)");

@@ -14,6 +14,9 @@
 //               (no container seeks) and named 000000.png, 000001.png, ... by their index.
 //   euroc       the EuRoC/ASL layout mav0/cam0, mav0/cam1 (sensor.yaml with T_BS, pairing by
 //               timestamp), or a Kalibr camchain (camchain*.yaml) next to it.
+//   ros2-bag    a ROS 2 bag (folder with metadata.yaml + *.db3, or one .db3 file): image topics
+//               paired by header stamp, calibration from CameraInfo or CaptureOptions::calibration
+//               (see io/ros2_bag.h).
 // Frames are named by the left image's file name (e.g. "000012.png"). Every problem — unpaired or
 // missing images, a size the calibration does not describe, unreadable files, malformed or
 // incomplete calibration — throws Error naming the file and what is wrong.
@@ -63,6 +66,15 @@ struct CaptureOptions {
   // Folder of per-image masks (see "Masks" above), relative to the capture folder or absolute.
   // Empty: `masks/` in the capture folder when it exists, else no masks.
   std::string masks;
+  // ROS 2 bags (io/ros2_bag.h): the left and right image topics (both or neither; empty = try
+  // the usual ZED / RealSense / EuRoC / <prefix>/left|right names), how far apart (ms) the header
+  // stamps of a left and a right image may be to form a pair, and a calibration file used instead
+  // of the bag's CameraInfo topics (relative to the capture folder or as given; calibration.yaml,
+  // a Kalibr camchain*.yaml or a ZED SN*.conf). The calibration file is for bags only.
+  std::string left_topic;
+  std::string right_topic;
+  double stamp_tolerance_ms = 5.0;
+  std::string calibration;
 
   bool Check(std::string* error) const;
   void Register(OptionRegistry* registry);
@@ -93,10 +105,10 @@ class Capture {
   const std::string& format() const { return format_; }
   // Image layout: "folders" (left/ + right/), "flat-pairs" (leftNN.jpg + rightNN.jpg in one
   // folder), "side-by-side" (frames/), "side-by-side-video", "two-videos", "euroc" (mav0/cam0 +
-  // mav0/cam1).
+  // mav0/cam1), "ros2-bag".
   const std::string& layout() const { return layout_; }
   // Calibration source: "calibration.yaml", "opencv-stereo-calib", "zed-conf", "euroc-sensor-yaml",
-  // "kalibr-camchain".
+  // "kalibr-camchain", "camera-info" (a ROS 2 bag's CameraInfo topics).
   const std::string& calibration_format() const { return calibration_format_; }
   const StereoCalibration& calibration() const { return calibration_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
