@@ -28,7 +28,7 @@ class OutputGuard {
   // whole folder, so nothing else may lie inside it. An empty path is ignored.
   void AddOutput(const std::string& path, const std::string& role, bool replaces_folder = false);
   // A capture the command reads: its folder (or video file) and the files its options name
-  // (--capture.masks, --capture.left_video, --capture.right_video).
+  // (--capture.masks, --capture.left_video, --capture.right_video, --capture.calibration).
   void AddCapture(const std::string& path, const CaptureOptions& options);
   // Throws Error naming both paths on the first conflict found.
   void Check() const;

@@ -244,8 +244,12 @@ class BagFile {
   explicit BagFile(std::string path) : path_(std::move(path)) {
     sqlite3* db = nullptr;
     const int rc = sqlite3_open_v2(path_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+    if (rc != SQLITE_OK) {
+      const std::string message = db ? sqlite3_errmsg(db) : "out of memory";
+      sqlite3_close(db);
+      throw Error(path_ + ": cannot open the bag file (SQLite: " + message + ")");
+    }
     db_ = db;
-    if (rc != SQLITE_OK) Fail("cannot open the bag file");
   }
   ~BagFile() { sqlite3_close(db_); }
   BagFile(const BagFile&) = delete;
