@@ -346,7 +346,17 @@ struct MessageRef {
 struct TopicInfo {
   std::string name, type;
   std::vector<std::pair<size_t, int64_t>> ids;  // (file, topic id in it)
+  std::string not_cdr;  // "<file>: '<format>'" when a file serialises it otherwise.
 };
+
+// Refuses a topic that is not serialised as CDR (checked for the topics used only).
+void RequireCdr(const TopicInfo& t) {
+  if (!t.not_cdr.empty()) {
+    throw Error(t.not_cdr.substr(0, t.not_cdr.find(": '")) + ": topic " + t.name +
+                " is serialised as " + t.not_cdr.substr(t.not_cdr.find(": '") + 2) +
+                " (only cdr is supported)");
+  }
+}
 
 std::string MessageWhat(const BagFile& file, const std::string& topic, const MessageRef& m) {
   return file.path() + ": topic " + topic + " message " + std::to_string(m.index) + " (id " +
@@ -574,10 +584,7 @@ std::unique_ptr<Capture> OpenRos2Bag(const std::string& path, const CaptureOptio
         throw Error(f.string() + ": topic " + t.name + " has type " + t.type + " here and " +
                     info.type + " in an earlier file");
       }
-      if (t.serialization != "cdr") {
-        throw Error(f.string() + ": topic " + t.name + " is serialised as '" + t.serialization +
-                    "' (only cdr is supported)");
-      }
+      if (t.serialization != "cdr") info.not_cdr = f.string() + ": '" + t.serialization + "'";
       info.name = t.name;
       info.type = t.type;
       info.ids.emplace_back(files.size() - 1, t.id);
@@ -639,6 +646,8 @@ std::unique_ptr<Capture> OpenRos2Bag(const std::string& path, const CaptureOptio
   }
   const TopicInfo& left_info = topics.at(left_topic);
   const TopicInfo& right_info = topics.at(right_topic);
+  RequireCdr(left_info);
+  RequireCdr(right_info);
 
   // Stamps of every image message (the header only).
   auto stamps = [&](const TopicInfo& t) {
@@ -737,6 +746,7 @@ std::unique_ptr<Capture> OpenRos2Bag(const std::string& path, const CaptureOptio
                    (it == topics.end() ? " is absent" : " has type " + it->second.type);
         continue;
       }
+      RequireCdr(it->second);
       bool found = false;
       for (const auto& [file, id] : it->second.ids) {
         const std::vector<BagFile::Row> rows = files[file]->Messages(id, 0);

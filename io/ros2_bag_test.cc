@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "io/capture.h"
 #include "io/error.h"
@@ -277,6 +278,30 @@ TEST(Ros2Bag, UnpairedMessagesAreCountedInAWarning) {
   o.stamp_tolerance_ms = 2;
   ExpectError([&] { Capture::Open((dir.path() / "bag").string(), o); },
               {"no stereo pairs", "capture.stamp_tolerance_ms"});
+}
+
+TEST(Ros2Bag, Rgb8AndMono8AreConverted) {
+  const auto folder = Capture::Open(BoxOrbit().string());
+  const StereoFrame ref = folder->Read(0);
+  TempDir dir;
+  Ros2BagWriter w(dir.path() / "bag");
+  const int left = w.AddTopic("/cam0/image_raw", "sensor_msgs/msg/Image");
+  const int right = w.AddTopic("/cam1/image_raw", "sensor_msgs/msg/Image");
+  cv::Mat rgb, grey;
+  cv::cvtColor(ref.left, rgb, cv::COLOR_BGR2RGB);
+  cv::cvtColor(ref.right, grey, cv::COLOR_BGR2GRAY);
+  w.Write(left, kStart, testing_util::ImageMessage(kStart, rgb, "rgb8"));
+  w.Write(right, kStart, testing_util::ImageMessage(kStart, grey, "mono8"));
+  w.Close();
+  CaptureOptions o;
+  o.calibration = (BoxOrbit() / "calibration.yaml").string();
+  const auto bag = Capture::Open((dir.path() / "bag").string(), o);
+  ASSERT_EQ(bag->size(), 1u);
+  const StereoFrame f = bag->Read(0);
+  ASSERT_EQ(f.left.type(), CV_8UC3);
+  ASSERT_EQ(f.right.type(), CV_8UC1);
+  EXPECT_EQ(cv::norm(f.left, ref.left, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(f.right, grey, cv::NORM_INF), 0);
 }
 
 TEST(Ros2Bag, UnsupportedEncodingIsNamed) {
