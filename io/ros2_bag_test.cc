@@ -304,6 +304,32 @@ TEST(Ros2Bag, Rgb8AndMono8AreConverted) {
   EXPECT_EQ(cv::norm(f.right, grey, cv::NORM_INF), 0);
 }
 
+TEST(Ros2Bag, BigEndianCdrIsRead) {
+  const auto folder = Capture::Open(BoxOrbit().string());
+  RosCameraInfo li, ri;
+  CameraInfosFromCalibration(folder->calibration(), &li, &ri);
+  TempDir dir;
+  Ros2BagWriter w(dir.path() / "bag");
+  const int left = w.AddTopic("/cam0/image_raw/compressed", "sensor_msgs/msg/CompressedImage");
+  const int right = w.AddTopic("/cam1/image_raw/compressed", "sensor_msgs/msg/CompressedImage");
+  const int left_info = w.AddTopic("/cam0/camera_info", "sensor_msgs/msg/CameraInfo");
+  const int right_info = w.AddTopic("/cam1/camera_info", "sensor_msgs/msg/CameraInfo");
+  w.Write(left_info, kStart, testing_util::CameraInfoMessage(kStart, li, true));
+  w.Write(right_info, kStart, testing_util::CameraInfoMessage(kStart, ri, true));
+  w.Write(left, kStart,
+          testing_util::CompressedImageMessage(
+              kStart, "jpeg", ReadBytes(BoxOrbit() / folder->LeftImageName(0)), true));
+  w.Write(right, kStart,
+          testing_util::CompressedImageMessage(
+              kStart, "jpeg", ReadBytes(BoxOrbit() / folder->RightImageName(0)), true));
+  w.Close();
+  const auto bag = Capture::Open((dir.path() / "bag").string());
+  ASSERT_EQ(bag->size(), 1u);
+  EXPECT_EQ(bag->frame_name(0), std::to_string(kStart) + ".png");
+  ExpectSameCalibration(bag->calibration(), folder->calibration());
+  EXPECT_EQ(cv::norm(bag->Read(0).left, folder->Read(0).left, cv::NORM_INF), 0);
+}
+
 TEST(Ros2Bag, UnsupportedEncodingIsNamed) {
   TempDir dir;
   BagSpec spec;

@@ -5,6 +5,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -21,10 +22,12 @@
 namespace aerograsp {
 namespace testing_util {
 
-// Little-endian CDR with the 4-byte encapsulation header; alignment relative to the payload.
+// CDR with the 4-byte encapsulation header (little-endian unless asked); alignment relative to
+// the payload.
 class CdrWriter {
  public:
-  CdrWriter() : bytes_{0, 1, 0, 0} {}
+  explicit CdrWriter(bool big_endian = false)
+      : bytes_{0, static_cast<uint8_t>(big_endian ? 0 : 1), 0, 0}, big_endian_(big_endian) {}
   const std::vector<uint8_t>& bytes() const { return bytes_; }
 
   void U8(uint8_t v) { bytes_.push_back(v); }
@@ -52,9 +55,11 @@ class CdrWriter {
     while ((bytes_.size() - 4) % sizeof(T) != 0) bytes_.push_back(0);
     uint8_t b[sizeof(T)];
     std::memcpy(b, &v, sizeof(T));  // The test hosts are little-endian.
+    if (big_endian_) std::reverse(b, b + sizeof(T));
     bytes_.insert(bytes_.end(), b, b + sizeof(T));
   }
   std::vector<uint8_t> bytes_;
+  bool big_endian_ = false;
 };
 
 // sensor_msgs/msg/Image of a CV_8UC1 (mono8) or CV_8UC3 (bgr8) image.
@@ -75,16 +80,18 @@ inline std::vector<uint8_t> ImageMessage(int64_t stamp_ns, const cv::Mat& image,
 
 // sensor_msgs/msg/CompressedImage holding `encoded` (the file's bytes) as they are.
 inline std::vector<uint8_t> CompressedImageMessage(int64_t stamp_ns, const std::string& format,
-                                                   const std::string& encoded) {
-  CdrWriter w;
+                                                   const std::string& encoded,
+                                                   bool big_endian = false) {
+  CdrWriter w(big_endian);
   w.Header(stamp_ns, "camera");
   w.String(format);
   w.Bytes(reinterpret_cast<const uint8_t*>(encoded.data()), encoded.size());
   return w.bytes();
 }
 
-inline std::vector<uint8_t> CameraInfoMessage(int64_t stamp_ns, const RosCameraInfo& info) {
-  CdrWriter w;
+inline std::vector<uint8_t> CameraInfoMessage(int64_t stamp_ns, const RosCameraInfo& info,
+                                              bool big_endian = false) {
+  CdrWriter w(big_endian);
   w.Header(stamp_ns, "camera");
   w.U32(static_cast<uint32_t>(info.height));
   w.U32(static_cast<uint32_t>(info.width));
