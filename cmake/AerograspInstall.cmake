@@ -1,7 +1,7 @@
 # Installation and the CMake package (find_package(aerograsp), targets aerograsp::...).
 #
 # The drone-side runtime (component `runtime`): the libraries aerograsp_io, aerograsp_features and
-# aerograsp_runtime (OpenCV, Eigen, nlohmann-json; no Ceres, Qt or VTK), their headers under
+# aerograsp_runtime (OpenCV, Eigen, nlohmann-json, SQLite; no Ceres, Qt or VTK), their headers under
 # include/aerograsp/ with the source tree's paths (io/..., modeling/...), and the package files
 # under lib/cmake/aerograsp. A consumer writes
 #   find_package(aerograsp REQUIRED)
