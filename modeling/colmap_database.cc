@@ -122,7 +122,7 @@ sqlite3* OpenExisting(const std::string& path) {
   sqlite3* db = nullptr;
   if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
     const std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
-    sqlite3_close(db);
+    sqlite3_close_v2(db);
     throw Error(path + ": cannot open the COLMAP database: " + msg);
   }
   return db;
@@ -146,7 +146,7 @@ ColmapDatabase::ColmapDatabase(const std::string& path) : path_(path), temp_path
 
 ColmapDatabase::~ColmapDatabase() {
   if (db_) {
-    sqlite3_close(db_);
+    sqlite3_close_v2(db_);
     std::error_code ec;
     std::filesystem::remove(temp_path_, ec);
   }
@@ -275,10 +275,10 @@ int64_t ColmapDatabase::CountRows(const std::string& path, const std::string& ta
     Statement s(db, "SELECT COUNT(*) FROM " + table + ";", path);
     s.Step();
     const int64_t n = sqlite3_column_int64(s.get(), 0);
-    sqlite3_close(db);
+    sqlite3_close_v2(db);
     return n;
   } catch (...) {
-    sqlite3_close(db);
+    sqlite3_close_v2(db);
     throw;
   }
 }
@@ -302,10 +302,10 @@ std::vector<Eigen::Vector2f> ColmapDatabase::ReadKeypoints(const std::string& pa
       for (int64_t r = 0; r < rows; ++r) out.emplace_back(data[r * cols], data[r * cols + 1]);
     }
   } catch (...) {
-    sqlite3_close(db);
+    sqlite3_close_v2(db);
     throw;
   }
-  sqlite3_close(db);
+  sqlite3_close_v2(db);
   return out;
 }
 
@@ -331,10 +331,10 @@ std::vector<std::pair<uint32_t, uint32_t>> ColmapDatabase::ReadMatches(const std
       for (int64_t r = 0; r < rows; ++r) out.emplace_back(data[2 * r], data[2 * r + 1]);
     }
   } catch (...) {
-    sqlite3_close(db);
+    sqlite3_close_v2(db);
     throw;
   }
-  sqlite3_close(db);
+  sqlite3_close_v2(db);
   return out;
 }
 
