@@ -21,6 +21,12 @@ bool Project(const RectifiedStereo& r, const Eigen::Matrix4d& cam_from_x, const 
 const cv::Scalar kWhite(255, 255, 255), kGreen(0, 200, 0), kApproach(0, 255, 255),
     kOpening(255, 0, 255), kBox(255, 255, 0);
 
+// Scales the pixels of `area` by `keep` (a dark, see-through panel under text).
+void Darken(cv::Mat* image, const cv::Rect& area, double keep) {
+  cv::Mat roi = (*image)(area);
+  roi *= keep;
+}
+
 // Text with a dark outline, readable on any image.
 void Text(cv::Mat* image, const std::string& text, cv::Point at, double scale,
           const cv::Scalar& colour) {
@@ -49,9 +55,7 @@ void DrawLegend(cv::Mat* image) {
   }
   const cv::Rect panel(8, image->rows - 8 - n * line - 10, text_w + mark * 2 + 24, n * line + 10);
   if (panel.y < 0 || panel.br().x > image->cols) return;  // Too small an image for a key.
-  cv::Mat roi = (*image)(panel);
-  cv::Mat dark(roi.size(), roi.type(), cv::Scalar(0, 0, 0));
-  cv::addWeighted(roi, 0.4, dark, 0.6, 0, roi);
+  Darken(image, panel, 0.4);
   for (int i = 0; i < n; ++i) {
     const int y = panel.y + 5 + i * line + line / 2;
     const cv::Point a(panel.x + 8, y), b(panel.x + 8 + mark, y), c(panel.x + 8 + mark / 2, y);
@@ -160,9 +164,7 @@ void DrawDetection(const Detection& d, const Model& model, const RectifiedStereo
   const int row_h = static_cast<int>(34 * scale / 0.6 * 0.8);
   const cv::Rect band(0, options.caption_row * row_h, image->cols, row_h);
   if (band.br().y <= image->rows) {
-    cv::Mat roi = (*image)(band);
-    cv::Mat dark(roi.size(), roi.type(), cv::Scalar(0, 0, 0));
-    cv::addWeighted(roi, 0.35, dark, 0.65, 0, roi);
+    Darken(image, band, 0.35);
     Text(image, caption, cv::Point(8, band.y + row_h - static_cast<int>(10 * scale)), scale,
          d.found ? cv::Scalar(80, 255, 80) : white);
   }
