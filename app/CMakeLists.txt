@@ -16,6 +16,7 @@ add_executable(aerograsp
   bench_pnp.cc
   bench_features.cc
   bench_build.cc
+  bench_render.cc
   cmd_grasp.cc
 )
 target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_grasp aerograsp_synth CLI11::CLI11)

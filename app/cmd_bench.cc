@@ -8,6 +8,7 @@ void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchPnpCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchFeaturesCommand(CLI::App& bench, RunFunction* run);
 void RegisterBenchBuildCommand(CLI::App& bench, RunFunction* run);
+void RegisterBenchRenderCommand(CLI::App& bench, RunFunction* run);
 
 void RegisterBenchCommand(CLI::App& app, RunFunction* run) {
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks, printed as Markdown tables");
@@ -16,6 +17,7 @@ void RegisterBenchCommand(CLI::App& app, RunFunction* run) {
   RegisterBenchPnpCommand(*bench, run);
   RegisterBenchFeaturesCommand(*bench, run);
   RegisterBenchBuildCommand(*bench, run);
+  RegisterBenchRenderCommand(*bench, run);
 }
 
 }  // namespace aerograsp

@@ -36,14 +36,15 @@ if(AEROGRASP_BUILD_TESTS)
     PUBLIC_LINK aerograsp_modeling aerograsp_synth GTest::gtest)
 endif()
 
-aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc LINK aerograsp_test_support)
+aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc LINK aerograsp_test_support COST 140)
 aerograsp_add_test(NAME modeling_quality_test SRCS quality_test.cc LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_io_test SRCS colmap_io_test.cc
   LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_backend_test SRCS colmap_backend_test.cc
-  LINK aerograsp_test_support)
+  LINK aerograsp_test_support COST 130)
 aerograsp_add_test(NAME modeling_object_motion_test SRCS object_motion_test.cc LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_segmentation_test SRCS segmentation_test.cc LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_build_teabox_test SRCS build_teabox_test.cc LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_build_euroc_test SRCS build_euroc_test.cc LINK aerograsp_modeling)
-aerograsp_add_test(NAME modeling_keyframes_test SRCS keyframes_test.cc LINK aerograsp_test_support)
+aerograsp_add_test(NAME modeling_keyframes_test SRCS keyframes_test.cc LINK aerograsp_test_support
+  COST 51)

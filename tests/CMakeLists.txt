@@ -1,5 +1,12 @@
-# End-to-end tests of the `aerograsp` program (scripts that run the real binary).
-add_test(NAME synth_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+# End-to-end tests of the `aerograsp` program (scripts that run the real binary). COST: the
+# test's Release seconds on this machine (see cmake/AerograspHelper.cmake).
+aerograsp_add_script_test(NAME synth_cli_test SCRIPT tests/synth_cli_test.sh COST 2)
+aerograsp_add_script_test(NAME build_cli_test SCRIPT tests/build_cli_test.sh COST 13)
+aerograsp_add_script_test(NAME grasp_cli_test SCRIPT tests/grasp_cli_test.sh COST 20)
+aerograsp_add_script_test(NAME output_guard_cli_test SCRIPT tests/output_guard_cli_test.sh COST 16)
+aerograsp_add_script_test(NAME options_cli_test SCRIPT tests/options_cli_test.sh COST 10)
+aerograsp_add_script_test(NAME bad_input_cli_test SCRIPT tests/bad_input_cli_test.sh COST 24)
+aerograsp_add_script_test(NAME ros2_bag_cli_test SCRIPT tests/ros2_bag_cli_test.sh COST 31)
 
 # The drone runtime as an installed package: install, build samples/runtime_consumer against it,
 # run it on a small rendered capture.
@@ -11,15 +18,5 @@ if(AEROGRASP_BUILD_TESTS)
       -DAEROGRASP=$<TARGET_FILE:aerograsp>
       -DWRITE_MODEL=$<TARGET_FILE:runtime_write_truth_model>
       -P ${PROJECT_SOURCE_DIR}/samples/runtime_consumer/consumer_test.cmake)
-  set_tests_properties(runtime_consumer_install_test PROPERTIES TIMEOUT 600 LABELS install)
+  _aerograsp_test_properties(runtime_consumer_install_test 600 2 install)
 endif()
-add_test(NAME build_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/build_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(build_cli_test PROPERTIES TIMEOUT 600)
-add_test(NAME grasp_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/grasp_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-add_test(NAME output_guard_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/output_guard_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(output_guard_cli_test PROPERTIES TIMEOUT 600)
-add_test(NAME options_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/options_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-add_test(NAME bad_input_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(bad_input_cli_test PROPERTIES TIMEOUT 600)
-add_test(NAME ros2_bag_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros2_bag_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(ros2_bag_cli_test PROPERTIES TIMEOUT 600)

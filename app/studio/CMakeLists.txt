@@ -26,4 +26,4 @@ install(TARGETS aerograsp-studio RUNTIME DESTINATION bin)
 
 # Under Xvfb (scripts/test.sh); screenshots go to <build>/test-artifacts/.
 aerograsp_add_test(NAME studio_test SRCS studio_test.cc
-  LINK aerograsp_studio_lib aerograsp_synth Qt5::Test LABELS gui TIMEOUT 600)
+  LINK aerograsp_studio_lib aerograsp_synth Qt5::Test LABELS gui TIMEOUT 600 COST 35)

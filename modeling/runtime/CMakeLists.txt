@@ -15,7 +15,7 @@ aerograsp_add_test(NAME runtime_stereo_features_test SRCS stereo_features_test.c
 aerograsp_add_test(NAME runtime_detector_test
   SRCS detector_test.cc test_model_fixture.cc
   LINK aerograsp_runtime aerograsp_synth
-  TIMEOUT 300)
+  TIMEOUT 300 COST 116)
 
 if(AEROGRASP_BUILD_TESTS)
   # Test tool: writes the ground-truth model (install + consumer test, benchmarks).

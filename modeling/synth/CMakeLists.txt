@@ -6,4 +6,4 @@ aerograsp_add_library(NAME aerograsp_synth
 # Default place of the bundled texture photographs (samples/textures) when run from elsewhere.
 target_compile_definitions(aerograsp_synth PRIVATE AEROGRASP_SYNTH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-aerograsp_add_test(NAME synth_test SRCS synth_test.cc LINK aerograsp_synth TIMEOUT 300)
+aerograsp_add_test(NAME synth_test SRCS synth_test.cc LINK aerograsp_synth TIMEOUT 300 COST 22)

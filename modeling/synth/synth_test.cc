@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -873,27 +872,6 @@ TEST(SynthTest, WritesTheCaptureLayoutAtomically) {
   for (const auto& e : fs::directory_iterator(root)) entries += e.is_directory() ? 1 : 0;
   EXPECT_EQ(entries, 2);
   fs::remove_all(root);
-}
-
-TEST(SynthTest, RenderTimeAt1280x720) {
-  for (const char* kind : {"model", "random", "turntable"}) {
-    SynthOptions o;
-    o.kind = kind;
-    o.frames = 3;
-    Stopwatch setup;
-    SynthRenderer renderer(o);
-    const double setup_s = setup.ElapsedSeconds();
-    Stopwatch wall;
-    const std::clock_t cpu0 = std::clock();
-    for (size_t i = 0; i < renderer.size(); ++i) renderer.RenderFrame(i);
-    const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
-    std::printf(
-        "render time, kind %s, 1280x720 stereo frame, %d rays/pixel: %.3f s wall, %.3f s CPU per "
-        "frame "
-        "(set-up %.2f s, %d threads)\n",
-        kind, o.samples_per_axis * o.samples_per_axis, wall.ElapsedSeconds() / renderer.size(),
-        cpu / renderer.size(), setup_s, cv::getNumThreads());
-  }
 }
 
 }  // namespace
