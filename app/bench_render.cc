@@ -73,8 +73,8 @@ void RegisterBenchRenderCommand(CLI::App& bench, RunFunction* run) {
         const double cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC / n;
         char row[256];
         std::snprintf(row, sizeof(row), "| %s | %dx%d | %d | %.2f | %.3f | %.3f | %d |\n",
-                      kind.c_str(), width, height, o.samples_per_axis * o.samples_per_axis,
-                      setup_s, wall_s, cpu_s, cv::getNumThreads());
+                      kind.c_str(), width, height, o.samples_per_axis * o.samples_per_axis, setup_s,
+                      wall_s, cpu_s, cv::getNumThreads());
         table << row;
         out.push_back({{"kind", kind},
                        {"width", width},
