@@ -288,7 +288,7 @@ void ModelScene::BuildFrustums() {
   if (cam_from_object_.empty() || camera_.f <= 0) return;
   auto points = vtkSmartPointer<vtkPoints>::New();
   auto lines = vtkSmartPointer<vtkCellArray>::New();
-  const double d = frustum_depth_m_;
+  const double d = kFrustumDepthM;
   const double corners[4][2] = {{0, 0},
                                 {double(camera_.width), 0},
                                 {double(camera_.width), double(camera_.height)},
@@ -319,13 +319,6 @@ void ModelScene::BuildFrustums() {
   cameras_actor_->GetProperty()->SetColor(0.4, 0.8, 1.0);
   cameras_actor_->PickableOff();
   renderer_->AddActor(cameras_actor_);
-}
-
-void ModelScene::SetFrustumDepth(double depth_m) {
-  frustum_depth_m_ = depth_m;
-  const bool visible = !cameras_actor_ || cameras_actor_->GetVisibility();
-  BuildFrustums();
-  if (cameras_actor_) cameras_actor_->SetVisibility(visible);
 }
 
 void ModelScene::UpdateColors() {

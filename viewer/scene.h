@@ -77,8 +77,6 @@ class ModelScene {
   double point_size() const { return point_size_; }
   void SetShowCameras(bool show);
   void SetShowPlane(bool show);
-  // Frustum size of the modeling cameras, m.
-  void SetFrustumDepth(double depth_m);
   // The coverage sphere is drawn when it is switched on and the model has a quality report; the
   // switch is kept across SetModel (off at first).
   void SetShowCoverage(bool show);
@@ -147,7 +145,7 @@ class ModelScene {
   Eigen::Vector3d bbox_min_ = Eigen::Vector3d::Zero(), bbox_max_ = Eigen::Vector3d::Zero();
   PointColoring coloring_ = PointColoring::kImage;
   double point_size_ = 5;
-  double frustum_depth_m_ = 0.04;
+  static constexpr double kFrustumDepthM = 0.04;  // Frustum size of the modeling cameras, m.
   double grid_cell_m_ = 0;
   int num_points_ = 0;
   int num_frustums_ = 0;
