@@ -13,7 +13,6 @@
 #include "app/cli_options.h"
 #include "app/command.h"
 #include "app/ground_truth.h"
-#include "app/pose_error.h"
 #include "io/atomic_file.h"
 #include "io/capture.h"
 #include "io/error.h"
@@ -26,8 +25,7 @@
 namespace aerograsp {
 namespace {
 
-// Scores of one model over a capture against its ground truth (the rotation error as
-// RotationErrorDeg takes it). Gross
+// Scores of one model over a capture against its ground truth (ScorePose). Gross
 // errors: found poses more than 20 mm or 5 degrees off (the detector's accuracy goal).
 struct Score {
   int present = 0, found_present = 0, absent = 0, found_absent = 0;
@@ -45,12 +43,9 @@ struct Score {
     if (!d.found) return;
     ++found_present;
     found_occluded += f.occluded;
-    const Eigen::Vector3d c_det =
-        (d.camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
-    const Eigen::Vector3d c_gt = (f.left_from_object * gt.centre_in_object.homogeneous()).head<3>();
-    centre_mm.push_back(1000.0 * (c_det - c_gt).norm());
-    rotation_deg.push_back(RotationErrorDeg(f.left_from_object.topLeftCorner<3, 3>(),
-                                            d.camera_from_object.topLeftCorner<3, 3>()));
+    const PoseError error = ScorePose(gt, f, d.camera_from_object);
+    centre_mm.push_back(1000.0 * error.centre_m);
+    rotation_deg.push_back(error.rotation_deg);
     gross += centre_mm.back() > 20 || rotation_deg.back() > 5;
   }
   static double Median(std::vector<double> v) {

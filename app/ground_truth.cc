@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "app/pose_error.h"
 #include "io/error.h"
 
 namespace aerograsp {
@@ -25,6 +26,19 @@ std::string RigidTransformProblem(const Eigen::Matrix4d& T) {
 }
 
 }  // namespace
+
+PoseError ScorePose(const GroundTruth& gt, const GroundTruth::Frame& frame,
+                    const Eigen::Matrix4d& camera_from_object) {
+  const Eigen::Vector3d centre_detected =
+      (camera_from_object * gt.centre_in_object.homogeneous()).head<3>();
+  const Eigen::Vector3d centre_true =
+      (frame.left_from_object * gt.centre_in_object.homogeneous()).head<3>();
+  PoseError error;
+  error.centre_m = (centre_detected - centre_true).norm();
+  error.rotation_deg = RotationErrorDeg(frame.left_from_object.topLeftCorner<3, 3>(),
+                                        camera_from_object.topLeftCorner<3, 3>());
+  return error;
+}
 
 GroundTruth ReadGroundTruth(const std::string& path) {
   std::ifstream in(path);

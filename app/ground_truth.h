@@ -20,6 +20,14 @@ struct GroundTruth {
   Eigen::Vector3d centre_in_object = Eigen::Vector3d::Zero();  // Centre of the object's box.
 };
 
+// A detected pose against one frame's ground truth, as `detect --ground-truth` scores it.
+struct PoseError {
+  double centre_m = 0;      // Distance of the detected centre of the object's box from the true, m.
+  double rotation_deg = 0;  // RotationErrorDeg (app/pose_error.h) of the two rotations, deg.
+};
+PoseError ScorePose(const GroundTruth& gt, const GroundTruth::Frame& frame,
+                    const Eigen::Matrix4d& camera_from_object);
+
 // Reads gt.json. Throws Error naming `path` when it cannot be opened or is not a ground truth, and
 // naming the frame when a pose is not rigid (a rotation and a translation) or a frame is listed
 // twice.
