@@ -4,6 +4,7 @@
 
 #include <QCheckBox>
 #include <QComboBox>
+#include <QDoubleSpinBox>
 #include <QFormLayout>
 #include <QGroupBox>
 #include <QLineEdit>
@@ -13,6 +14,39 @@
 #include "io/error.h"
 
 namespace aerograsp {
+
+QString OptionToolTip(const OptionRegistry::Entry& e) {
+  QString tip = QString::fromStdString(e.help + "\n--" + e.name + " (default " +
+                                       (e.default_text.empty() ? "empty" : e.default_text) + ")");
+  if (std::isfinite(e.min) || std::isfinite(e.max)) {
+    tip += QString(", range [%1, %2]").arg(e.min).arg(e.max);
+  }
+  return tip;
+}
+
+double OptionDisplayScale(const OptionRegistry::Entry& e) {
+  const std::string& n = e.name;
+  const bool metres = n.size() > 2 && n.compare(n.size() - 2, 2, "_m") == 0;
+  return metres ? 1000.0 : 1.0;
+}
+
+QDoubleSpinBox* MakeOptionSpinBox(const OptionRegistry::Entry& e, QWidget* parent) {
+  auto* box = new QDoubleSpinBox(parent);
+  const double scale = OptionDisplayScale(e);
+  box->setDecimals(scale == 1000.0 ? 1 : 2);
+  box->setRange(std::isfinite(e.min) ? scale * e.min : -1e9,
+                std::isfinite(e.max) ? scale * e.max : 1e9);
+  box->setSingleStep(scale == 1000.0 ? 1.0 : 0.05);
+  if (scale == 1000.0) box->setSuffix(" mm");
+  box->setValue(scale * std::stod(OptionRegistry::ValueText(e)));
+  box->setToolTip(OptionToolTip(e));
+  box->setObjectName(QString::fromStdString(e.name));
+  return box;
+}
+
+std::string OptionSpinBoxText(const OptionRegistry::Entry& e, const QDoubleSpinBox* box) {
+  return QString::number(box->value() / OptionDisplayScale(e), 'g', 12).toStdString();
+}
 
 OptionsForm::OptionsForm(OptionRegistry* registry, QWidget* parent)
     : QWidget(parent), registry_(registry) {
@@ -50,12 +84,7 @@ OptionsForm::OptionsForm(OptionRegistry* registry, QWidget* parent)
         field = new QLineEdit(this);
         break;
     }
-    QString tip = QString::fromStdString(e.help + "\n--" + e.name + " (default " +
-                                         (e.default_text.empty() ? "empty" : e.default_text) + ")");
-    if (std::isfinite(e.min) || std::isfinite(e.max)) {
-      tip += QString(", range [%1, %2]").arg(e.min).arg(e.max);
-    }
-    field->setToolTip(tip);
+    field->setToolTip(OptionToolTip(e));
     field->setObjectName(QString::fromStdString(e.name));
     form->addRow(QString::fromStdString(e.field()), field);
     fields_.push_back(field);
@@ -77,7 +106,7 @@ bool OptionsForm::Apply(std::string* error) {
   for (size_t i = 0; i < entries.size(); ++i) {
     try {
       OptionRegistry::SetFromText(entries[i], FieldText(i));
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {
       if (error) *error = e.what();
       fields_[i]->setFocus();
       return false;
@@ -107,7 +136,7 @@ bool OptionsForm::SaveFile(const std::string& path, std::string* error) {
   if (!Apply(error)) return false;
   try {
     registry_->SaveFile(path);
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     if (error) *error = e.what();
     return false;
   }
@@ -117,7 +146,7 @@ bool OptionsForm::SaveFile(const std::string& path, std::string* error) {
 bool OptionsForm::LoadFile(const std::string& path, std::string* error) {
   try {
     registry_->LoadFile(path);
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     if (error) *error = e.what();
     Refresh();
     return false;

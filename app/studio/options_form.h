@@ -7,11 +7,25 @@
 #include <string>
 #include <vector>
 
+#include <QString>
 #include <QWidget>
 
 #include "io/options.h"
 
+class QDoubleSpinBox;
+
 namespace aerograsp {
+
+// The tooltip of an entry: its help, the command-line option with its default and the range.
+QString OptionToolTip(const OptionRegistry::Entry& entry);
+// A spin box for a number entry of a registry outside a form (the Grasps tab's gripper and
+// friction): range, default and tooltip are the entry's; a length in metres (a name ending in
+// "_m") is shown in mm, with one decimal. OptionSpinBoxText reads it back as the registry's text.
+QDoubleSpinBox* MakeOptionSpinBox(const OptionRegistry::Entry& entry, QWidget* parent);
+// The value as OptionRegistry::SetFromText reads it (metres for a length).
+std::string OptionSpinBoxText(const OptionRegistry::Entry& entry, const QDoubleSpinBox* box);
+// 1000 for a length in metres shown in mm, else 1.
+double OptionDisplayScale(const OptionRegistry::Entry& entry);
 
 class OptionsForm : public QWidget {
  public:
