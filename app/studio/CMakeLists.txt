@@ -6,11 +6,27 @@ find_package(VTK 9 REQUIRED COMPONENTS GUISupportQt InteractionStyle Interaction
 add_library(aerograsp_studio_lib STATIC
   studio_window.cc
   studio_window.h
+  studio_common.cc
+  studio_common.h
+  view_panel.cc
+  view_panel.h
+  capture_panel.cc
+  capture_panel.h
+  build_panel.cc
+  build_panel.h
+  grasp_panel.cc
+  grasp_panel.h
+  verify_panel.cc
+  verify_panel.h
+  session.cc
+  session.h
   options_form.cc
   options_form.h
   qt_progress.h
   ../build_summary.cc
   ../build_summary.h
+  ../ground_truth.cc
+  ../ground_truth.h
 )
 set_target_properties(aerograsp_studio_lib PROPERTIES AUTOMOC ON)
 target_include_directories(aerograsp_studio_lib PUBLIC ${PROJECT_SOURCE_DIR})

@@ -3,9 +3,14 @@
 // capture, the quality panel and the coverage sphere; the Save/Discard/Cancel question before
 // unsaved edits are replaced (modal boxes answered by a timer, file dialogs through
 // StudioSettings::choose_file), the file names proposed, the gripper limit, the toolbar's state,
-// the Help menu and a Build tab that stays put. Screenshots are kept in <build>/test-artifacts/.
+// the Help menu and a Build tab that stays put; the Verify tab scored against the capture's gt.json
+// (the numbers recomputed here and compared with `aerograsp detect --ground-truth`), its plots
+// following the selected frame; the Grasps tab's registry spin boxes; exceptions in slots caught
+// and shown. Screenshots are kept in <build>/test-artifacts/.
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <QVTKOpenGLNativeWidget.h>
@@ -20,9 +25,11 @@
 #include <Eigen/Geometry>
 #include <QAction>
 #include <QApplication>
+#include <QDoubleSpinBox>
 #include <QDragEnterEvent>
 #include <QDropEvent>
 #include <QElapsedTimer>
+#include <QHeaderView>
 #include <QLabel>
 #include <QLineEdit>
 #include <QMenu>
@@ -31,6 +38,7 @@
 #include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
+#include <QScrollBar>
 #include <QSettings>
 #include <QStatusBar>
 #include <QSurfaceFormat>
@@ -42,13 +50,24 @@
 #include <QToolBar>
 #include <QUndoStack>
 #include <QWidgetAction>
+#include <opencv2/imgproc.hpp>
 
+#include "app/ground_truth.h"
+#include "app/pose_error.h"
+#include "app/studio/build_panel.h"
+#include "app/studio/grasp_panel.h"
 #include "app/studio/options_form.h"
 #include "app/studio/qt_progress.h"
+#include "app/studio/studio_common.h"
 #include "app/studio/studio_window.h"
+#include "app/studio/verify_panel.h"
+#include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
+#include "io/rectify.h"
+#include "modeling/build.h"
 #include "modeling/quality.h"
+#include "modeling/runtime/annotate.h"
 #include "viewer/grasp_handle.h"
 #include "viewer/scene.h"
 
@@ -286,6 +305,159 @@ TEST(Studio, VerifyFormIsTheDetectRegistry) {
   EXPECT_EQ(form->FieldWidget("build.frame_step"), nullptr);  // A build option is not here.
 }
 
+// A click on row `row` of `table` (scrolled into sight first), as a user selects it.
+void ClickRow(QTableWidget* table, int row) {
+  table->scrollToItem(table->item(row, 0));
+  QApplication::processEvents();
+  QTest::mouseClick(table->viewport(), Qt::LeftButton, Qt::NoModifier,
+                    table->visualItemRect(table->item(row, 0)).center());
+}
+
+// The pixels of column `x` of `plot` (as drawn now) in the selected-frame marker's colour.
+int MarkerPixels(FramePlot* plot, int x) {
+  const QImage image = plot->grab().toImage();
+  int n = 0;
+  for (int y = 0; y < image.height(); ++y) {
+    const QColor c = image.pixelColor(x, y);
+    n += std::abs(c.red() - 255) < 30 && std::abs(c.green() - 214) < 30 && c.blue() < 110;
+  }
+  return n;
+}
+
+double MedianOf(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// The Verify tab after a run on samples/box_approach (which holds a gt.json): each frame's error
+// against the ground truth, recomputed here from gt.json, in the table and the error plot; the
+// summary's medians equal those of `aerograsp detect --ground-truth` on the same model and
+// options; the plots mark the frame selected in the table, a click on a plot selects it in the
+// table; the frame is the annotated image `detect --annotate` draws, at a readable size; the
+// table's columns fit their contents.
+void CheckVerifyAgainstGroundTruth(StudioWindow* w, const fs::path& model_file) {
+  VerifyPanel* verify = w->verify_panel();
+  ASSERT_TRUE(verify->has_ground_truth()) << verify->summary()->text().toStdString();
+  const GroundTruth gt = ReadGroundTruth("samples/box_approach/gt.json");
+  QTableWidget* table = verify->table();
+  ASSERT_EQ(table->rowCount(), w->verify_frames());
+  EXPECT_FALSE(table->isColumnHidden(VerifyPanel::kCentreErrorMm));
+  const auto& errors = verify->error_plot()->series();
+  ASSERT_EQ(errors.size(), 2u);
+  std::vector<double> centre_mm, rotation_deg;
+  for (int i = 0; i < w->verify_frames(); ++i) {
+    const VerifyPanel::Frame& f = verify->frames()[i];
+    const GroundTruth::Frame& truth = gt.frames.at(f.name);
+    const QString centre_text = table->item(i, VerifyPanel::kCentreErrorMm)->text();
+    if (!truth.present || !f.detection.found) {
+      EXPECT_EQ(centre_text, "-") << f.name;
+      EXPECT_FALSE(std::isfinite(errors[0].values[i])) << f.name;
+      continue;
+    }
+    const Eigen::Vector4d centre = gt.centre_in_object.homogeneous();
+    const double mm =
+        1000 * ((f.detection.camera_from_object * centre) - (truth.left_from_object * centre))
+                   .head<3>()
+                   .norm();
+    const double deg = RotationErrorDeg(truth.left_from_object.topLeftCorner<3, 3>(),
+                                        f.detection.camera_from_object.topLeftCorner<3, 3>());
+    EXPECT_NEAR(centre_text.toDouble(), mm, 0.0051) << f.name;
+    EXPECT_NEAR(table->item(i, VerifyPanel::kRotationErrorDeg)->text().toDouble(), deg, 0.0051)
+        << f.name;
+    EXPECT_NEAR(errors[0].values[i], mm, 1e-9);
+    EXPECT_NEAR(errors[1].values[i], deg, 1e-9);
+    centre_mm.push_back(mm);
+    rotation_deg.push_back(deg);
+  }
+  ASSERT_GE(centre_mm.size(), 10u);
+  const double median_mm = MedianOf(centre_mm), median_deg = MedianOf(rotation_deg);
+  std::printf(
+      "verify vs gt.json: %zu poses scored, centre error median %.2f mm, max %.2f mm; "
+      "rotation error median %.2f deg, max %.2f deg\n",
+      centre_mm.size(), median_mm, *std::max_element(centre_mm.begin(), centre_mm.end()),
+      median_deg, *std::max_element(rotation_deg.begin(), rotation_deg.end()));
+  EXPECT_LT(median_mm, 10.0);  // The README's run: 2.2 mm.
+  EXPECT_LT(median_deg, 3.0);
+  EXPECT_NEAR(verify->scores().median_centre_mm, median_mm, 1e-9);
+  EXPECT_NEAR(verify->scores().median_rotation_deg, median_deg, 1e-9);
+  EXPECT_EQ(verify->scores().found_with_object, static_cast<int>(centre_mm.size()));
+  const QString summary = verify->summary()->text();
+  EXPECT_NE(summary.indexOf(QString("centre error median %1 mm").arg(median_mm, 0, 'f', 2)), -1)
+      << summary.toStdString();
+  EXPECT_NE(summary.indexOf(QString("rotation error median %1 deg").arg(median_deg, 0, 'f', 2)), -1)
+      << summary.toStdString();
+  EXPECT_NE(verify->error_plot()->left_label().indexOf("mm"), -1);
+  EXPECT_NE(verify->error_plot()->right_label().indexOf("deg"), -1);
+  EXPECT_NE(verify->pose_plot()->left_label().indexOf("mm"), -1);
+
+  // The command line on the same model and options scores the same.
+  const char* bin = std::getenv("AEROGRASP_BIN");
+  if (bin && fs::exists(bin)) {
+    const fs::path out = TempDir("verify_cli") / "summary.json";
+    const std::string command = std::string(bin) + " --json detect '" + model_file.string() +
+                                "' samples/box_approach --ground-truth "
+                                "samples/box_approach/gt.json --detect.match_ratio 0.85 "
+                                "--detect.min_inliers 9 -o '" +
+                                (out.parent_path() / "lines.jsonl").string() + "' > '" +
+                                out.string() + "' 2>/dev/null";
+    ASSERT_EQ(std::system(command.c_str()), 0) << command;
+    std::ifstream in(out);
+    const nlohmann::json cli = nlohmann::json::parse(in)["models"][0]["ground_truth"];
+    const double cli_mm = cli["centre_error_mm"]["median"].get<double>();
+    const double cli_deg = cli["rotation_error_deg"]["median"].get<double>();
+    std::printf(
+        "aerograsp detect --ground-truth: centre error median %.2f mm, rotation %.2f "
+        "deg\n",
+        cli_mm, cli_deg);
+    EXPECT_NEAR(verify->scores().median_centre_mm, cli_mm, 0.05);
+    EXPECT_NEAR(verify->scores().median_rotation_deg, cli_deg, 0.05);
+    EXPECT_EQ(verify->scores().found_with_object, cli["found"].get<int>());
+  }
+
+  // The selected frame: marked in both plots, and the other way round.
+  ClickRow(table, 7);
+  EXPECT_EQ(table->currentRow(), 7);
+  EXPECT_EQ(verify->pose_plot()->selected(), 7);
+  EXPECT_EQ(verify->error_plot()->selected(), 7);
+  FramePlot* plot = verify->error_plot();
+  const int x7 = static_cast<int>(std::lround(plot->FrameX(7)));
+  const int x20 = static_cast<int>(std::lround(plot->FrameX(20)));
+  const int area_height = plot->height() - 70;  // Less the legend, the ticks and "frame".
+  std::printf("error plot %d x %d px\n", plot->width(), plot->height());
+  EXPECT_GT(MarkerPixels(plot, x7), area_height);
+  EXPECT_LT(MarkerPixels(plot, x20), 5);
+  QTest::mouseClick(plot, Qt::LeftButton, Qt::NoModifier, QPoint(x20, plot->height() / 2));
+  EXPECT_EQ(table->currentRow(), 20);
+  EXPECT_EQ(verify->pose_plot()->selected(), 20);
+  EXPECT_GT(MarkerPixels(plot, x20), area_height);
+  EXPECT_LT(MarkerPixels(plot, x7), 5);
+
+  // The frame shown is `detect --annotate`'s drawing of it, at a readable size.
+  const auto capture = Capture::Open("samples/box_approach");
+  const RectifiedStereo rectified = RectifiedStereo::Compute(capture->calibration());
+  cv::Mat annotated;
+  rectified.RectifyLeft(capture->Read(20).left, &annotated);
+  DrawDetection(verify->frames()[20].detection, w->model(), rectified, &annotated);
+  DrawLegend(&annotated);
+  EXPECT_TRUE(verify->image_view()->image() == ToQImage(annotated));
+  const QRect shown = verify->image_view()->ImageRect();
+  std::printf("verify frame shown at %d x %d px (image %d x %d)\n", shown.width(), shown.height(),
+              annotated.cols, annotated.rows);
+  EXPECT_GE(shown.width(), 560);
+
+  // Every column as wide as its header and its cells; the rows scroll.
+  for (int c = 0; c < table->columnCount(); ++c) {
+    if (table->isColumnHidden(c)) continue;
+    EXPECT_GE(table->columnWidth(c), table->horizontalHeader()->sectionSizeHint(c)) << c;
+    for (int r = 0; r < table->rowCount(); ++r) {
+      EXPECT_GE(table->columnWidth(c),
+                table->fontMetrics().horizontalAdvance(table->item(r, c)->text()) + 6)
+          << "column " << c << " row " << r;
+    }
+  }
+  EXPECT_GT(table->verticalScrollBar()->maximum(), 0);
+}
+
 TEST(Studio, BuildPlaceGraspUndoRedoSaveReloadAndVerify) {
   App();
   if (!fs::exists("samples/box_orbit/calibration.yaml"))
@@ -374,6 +546,7 @@ TEST(Studio, BuildPlaceGraspUndoRedoSaveReloadAndVerify) {
     EXPECT_GE(w.verify_found(), 10);
     EXPECT_DOUBLE_EQ(w.verify_detector_options().match_ratio, 0.85);
     EXPECT_EQ(w.verify_detector_options().min_inliers, 9);
+    CheckVerifyAgainstGroundTruth(&w, file);
     Screenshot(&w, "studio_verify.png");
     // A bad value names the option and runs nothing; an impossible inlier count finds nothing.
     w.verify_form()->SetFieldText("detect.match_ratio", "often");
@@ -1216,7 +1389,11 @@ TEST(Studio, GraspEditsRespectTheGripperAndTheSuggestions) {
   EXPECT_GE(w.model().grasps[0].quality, 0);
 
   // Turned with the Grasps tab's button: its score was for the old axes.
-  w.SelectGrasp(0);
+  // Selected as a user does: a click on its row.
+  QTableWidget* table = w.grasp_table();
+  QTest::mouseClick(table->viewport(), Qt::LeftButton, Qt::NoModifier,
+                    table->visualItemRect(table->item(0, 0)).center());
+  ASSERT_EQ(w.selected_grasp(), 0);
   QPushButton* turn = ButtonNamed(w.tabs()->widget(2), "Turn closing axis 15 deg");
   ASSERT_NE(turn, nullptr);
   QTest::mouseClick(turn, Qt::LeftButton);
@@ -1382,7 +1559,131 @@ TEST(Studio, BuildButtonsStayPutAndTheLogReads) {
   Screenshot(&w, "studio_tab_grasps_built.png");
   w.tabs()->setCurrentIndex(3);
   QApplication::processEvents();
+  if (fs::exists("samples/box_approach/calibration.yaml")) {
+    ASSERT_TRUE(w.StartVerify("samples/box_approach", &error)) << error.toStdString();
+    ASSERT_TRUE(w.WaitForVerify(180000));
+    w.verify_panel()->SelectFrame(12);
+    QApplication::processEvents();
+  }
   Screenshot(&w, "studio_tab_verify.png");
+}
+
+// The Grasps tab's gripper and friction come from the registry of `aerograsp grasp suggest`
+// (GraspSuggestOptions::Register): the same ranges (the length shown in mm), defaults and help;
+// a value typed into them is what the gripper check and the suggestions use.
+TEST(Studio, GraspSpinBoxesAreTheRegistrysOptions) {
+  App();
+  GraspSuggestOptions defaults;
+  OptionRegistry registry;
+  defaults.Register(&registry);
+  StudioWindow w(TestSettings("grasp_registry"));
+  Show(&w);
+  w.tabs()->setCurrentIndex(StudioWindow::kGraspsTab);
+  auto* width = w.tabs()->widget(2)->findChild<QDoubleSpinBox*>("gripper.max_opening_m");
+  auto* friction = w.tabs()->widget(2)->findChild<QDoubleSpinBox*>("grasp.friction");
+  ASSERT_NE(width, nullptr);
+  ASSERT_NE(friction, nullptr);
+  const OptionRegistry::Entry* width_entry = registry.Find("gripper.max_opening_m");
+  const OptionRegistry::Entry* friction_entry = registry.Find("grasp.friction");
+  EXPECT_DOUBLE_EQ(width->minimum(), 1000 * width_entry->min);
+  EXPECT_DOUBLE_EQ(width->maximum(), 1000 * width_entry->max);
+  EXPECT_DOUBLE_EQ(width->value(), 1000 * defaults.gripper.max_opening_m);
+  EXPECT_EQ(width->suffix(), " mm");
+  EXPECT_DOUBLE_EQ(friction->minimum(), friction_entry->min);
+  EXPECT_DOUBLE_EQ(friction->maximum(), friction_entry->max);
+  EXPECT_DOUBLE_EQ(friction->value(), defaults.friction);
+  EXPECT_NE(width->toolTip().indexOf(QString::fromStdString(width_entry->help)), -1);
+  EXPECT_NE(friction->toolTip().indexOf("--grasp.friction"), -1);
+  std::printf("gripper %.1f-%.1f mm, friction %.2f-%.2f\n", width->minimum(), width->maximum(),
+              friction->minimum(), friction->maximum());
+
+  // Typed as a user types: 60 mm; then an 80 mm opening is wider than the gripper.
+  width->selectAll();
+  QTest::keyClicks(width, "60");
+  QTest::keyClick(width, Qt::Key_Enter);
+  EXPECT_DOUBLE_EQ(w.gripper_max_opening_m(), 0.06);
+  const fs::path file = TempDir("grasp_registry") / "true_box.agm";
+  WriteModel(TrueBoxModel(), file.string());
+  QString error;
+  ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
+  EXPECT_FALSE(
+      w.AddGraspEdit(MakeGrasp("wide", {0, 0, 0.07}, {0, 0, -1}, {0, 1, 0}, 0.08), &error));
+  EXPECT_NE(error.indexOf("60.0 mm"), -1) << error.toStdString();
+  // Friction 8 (above the old hand-made limit of 5) reaches the suggestions.
+  friction->selectAll();
+  QTest::keyClicks(friction, "8");
+  QTest::keyClick(friction, Qt::Key_Enter);
+  EXPECT_DOUBLE_EQ(friction->value(), 8.0);
+  width->selectAll();
+  QTest::keyClicks(width, "120");
+  QTest::keyClick(width, Qt::Key_Enter);
+  ASSERT_TRUE(w.SuggestGraspsNow(&error)) << error.toStdString();
+  for (const GraspSuggestion& s : w.suggestions()) {
+    EXPECT_LE(s.cone_angle_deg, std::atan(8.0) * 180 / M_PI + 1e-9);
+  }
+}
+
+// One catch policy: a slot's exception is caught and shown, OpenCV's in words (not its source
+// file), and the window goes on. A real cv::Exception (OpenCV refusing an empty image) through
+// the helper every slot uses, then bad files through the slots that read them: a gt.json that is
+// not one (the run goes on unscored) and an options file that is not JSON.
+TEST(Studio, SlotExceptionsAreCaughtAndShown) {
+  App();
+  StudioWindow w(TestSettings("catch"));
+  Show(&w);
+  w.Guard("Convert", [] {
+    cv::Mat empty, gray;
+    cv::cvtColor(empty, gray, cv::COLOR_BGR2GRAY);
+  });
+  const QString shown = w.statusBar()->currentMessage();
+  std::printf("shown: %s\n", shown.toStdString().c_str());
+  EXPECT_TRUE(shown.startsWith("Convert: OpenCV: ")) << shown.toStdString();
+  EXPECT_NE(shown.indexOf("cvtColor"), -1) << shown.toStdString();
+  EXPECT_EQ(shown.indexOf(".cpp"), -1) << shown.toStdString();
+  EXPECT_NE(w.build_log()->toPlainText().indexOf("Convert: OpenCV: "), -1);
+
+  // A capture with a broken gt.json: the run goes on without scores and says why.
+  if (fs::exists("samples/box_approach/calibration.yaml")) {
+    const fs::path capture = TempDir("catch_capture");
+    fs::create_directories(capture / "left");
+    fs::create_directories(capture / "right");
+    fs::copy_file("samples/box_approach/calibration.yaml", capture / "calibration.yaml");
+    for (const char* name : {"000010.jpg", "000011.jpg"}) {
+      fs::copy_file(fs::path("samples/box_approach/left") / name, capture / "left" / name);
+      fs::copy_file(fs::path("samples/box_approach/right") / name, capture / "right" / name);
+    }
+    std::ofstream(capture / "gt.json") << "{\"frames\": [";
+    const fs::path model = TempDir("catch_model") / "true_box.agm";
+    WriteModel(TrueBoxModel(), model.string());
+    QString error;
+    ASSERT_TRUE(w.OpenModel(QString::fromStdString(model.string()), &error));
+    ASSERT_TRUE(w.StartVerify(QString::fromStdString(capture.string()), &error))
+        << error.toStdString();
+    ASSERT_TRUE(w.WaitForVerify(60000));
+    EXPECT_FALSE(w.verify_panel()->has_ground_truth());
+    const QString summary = w.verify_panel()->summary()->text();
+    std::printf("summary: %s\n", summary.toStdString().c_str());
+    EXPECT_NE(summary.indexOf("gt.json not used: "), -1) << summary.toStdString();
+    EXPECT_TRUE(w.verify_panel()->table()->isColumnHidden(VerifyPanel::kCentreErrorMm));
+  }
+
+  // Build > Load options with a file that is not JSON, through its button.
+  const fs::path options = TempDir("catch_options") / "options.json";
+  std::ofstream(options) << "not json";
+  StudioSettings settings = TestSettings("catch_options");
+  settings.choose_file = [&](const QString&, const QString&, const QString&) {
+    return QString::fromStdString(options.string());
+  };
+  StudioWindow w2(settings);
+  Show(&w2);
+  w2.tabs()->setCurrentIndex(StudioWindow::kBuildTab);
+  QPushButton* load = ButtonNamed(w2.tabs()->widget(1), "Load options...");
+  ASSERT_NE(load, nullptr);
+  QTest::mouseClick(load, Qt::LeftButton);
+  const QString message = w2.statusBar()->currentMessage();
+  EXPECT_TRUE(message.startsWith("Cannot load the options: ")) << message.toStdString();
+  EXPECT_NE(message.indexOf("not valid JSON"), -1) << message.toStdString();
+  EXPECT_TRUE(w2.build_panel()->isEnabled());
 }
 
 }  // namespace
