@@ -3,7 +3,9 @@
 #   docs/coverage_sphere.png  the studio's 3D view of the model built from samples/box_orbit with
 #                             the quality report's coverage sphere on (1000x750 window, tabs
 #                             hidden, the reset view zoomed out to 0.8 so the sphere fits)
-# The model is left in out/readme/box.agm. Needs the command line tool and the studio built
+#   docs/studio.png           the whole window (1500x900) with that model and its best suggested
+#                             grasp, on the Grasps tab
+# The models are left in out/readme/ (box.agm, box_grasp.agm). Needs the command line tool and the studio built
 # (scripts/build.sh) and xvfb-run.
 #
 #   scripts/readme_images.sh [BUILD_DIR]     (default: build)
@@ -19,3 +21,8 @@ mkdir -p docs
 xvfb-run -a -s "-screen 0 1600x1200x24" "$BUILD/bin/aerograsp-studio" \
   --screenshot docs/coverage_sphere.png --show-coverage --view-only --size 1000x750 --zoom 0.8 \
   "$MODEL"
+
+GRASPED=out/readme/box_grasp.agm
+"$BUILD/bin/aerograsp" -q grasp suggest "$MODEL" --top 1 --write -o "$GRASPED"
+xvfb-run -a -s "-screen 0 1600x1200x24" "$BUILD/bin/aerograsp-studio" \
+  --screenshot docs/studio.png --size 1500x900 "$GRASPED"
