@@ -17,7 +17,9 @@
 #include "io/error.h"
 #include "io/image_file.h"
 #include "io/options.h"
+#include "io/ros1_bag.h"
 #include "io/ros2_bag.h"
+#include "io/ros_bag.h"
 
 namespace aerograsp {
 namespace {
@@ -357,7 +359,7 @@ FoundCalibration ReadFolderCalibration(const fs::path& dir, int width, int heigh
 
 }  // namespace
 
-// Warnings every capture gets from its calibration (declared in io/ros2_bag.h, which uses it too).
+// Warnings every capture gets from its calibration (declared in io/ros_bag.h, which uses it too).
 void AddCalibrationWarnings(const StereoCalibration& c, const std::string& calibration_format,
                             std::vector<std::string>* warnings) {
   const double b = c.BaselineM();
@@ -750,16 +752,16 @@ void CaptureOptions::Register(OptionRegistry* registry) {
                 "relative to the capture folder; default: masks/ when present");
   registry->Add(
       "capture.left_topic", &left_topic,
-      "ROS 2 bag: the left image topic (Image or CompressedImage); default: the first "
+      "ROS bag: the left image topic (Image or CompressedImage); default: the first "
       "known stereo pair present (ZED, RealSense infra1/2, EuRoC cam0/1, .../left|right)");
   registry->Add("capture.right_topic", &right_topic,
-                "ROS 2 bag: the right image topic (with --capture.left_topic)");
+                "ROS bag: the right image topic (with --capture.left_topic)");
   registry
       ->Add("capture.stamp_tolerance_ms", &stamp_tolerance_ms,
-            "ROS 2 bag: largest difference of a left and a right header stamp in one pair, ms")
+            "ROS bag: largest difference of a left and a right header stamp in one pair, ms")
       .Min(0);
   registry->Add("capture.calibration", &calibration,
-                "ROS 2 bag: calibration file used instead of the CameraInfo topics "
+                "ROS bag: calibration file used instead of the CameraInfo topics "
                 "(calibration.yaml, Kalibr camchain*.yaml, ZED SN*.conf)");
 }
 
@@ -833,8 +835,9 @@ namespace {
 std::unique_ptr<Capture> OpenLayout(const fs::path& p, const CaptureOptions& options) {
   const std::string path = p.string();
   if (IsRos2Bag(path)) return OpenRos2Bag(path, options);
+  if (IsRos1Bag(path)) return OpenRos1Bag(path, options);
   if (!options.calibration.empty()) {
-    throw Error("capture.calibration is used for ROS 2 bags only; " + path +
+    throw Error("capture.calibration is used for ROS bags only; " + path +
                 " is not one (other layouts read the calibration in the capture folder)");
   }
   if (fs::is_regular_file(p)) {

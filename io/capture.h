@@ -16,7 +16,9 @@
 //               timestamp), or a Kalibr camchain (camchain*.yaml) next to it.
 //   ros2-bag    a ROS 2 bag (folder with metadata.yaml + *.db3, or one .db3 file): image topics
 //               paired by header stamp, calibration from CameraInfo or CaptureOptions::calibration
-//               (see io/ros2_bag.h).
+//               (see io/ros_bag.h, io/ros2_bag.h).
+//   ros1-bag    a ROS 1 bag (one .bag file), the same way (io/ros1_bag.h; builds without
+//               librosbag-storage-dev refuse it saying so).
 // Frames are named by the left image's file name (e.g. "000012.png"). Every problem — unpaired or
 // missing images, a size the calibration does not describe, unreadable files, malformed or
 // incomplete calibration — throws Error naming the file and what is wrong.
@@ -43,6 +45,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,7 +69,7 @@ struct CaptureOptions {
   // Folder of per-image masks (see "Masks" above), relative to the capture folder or absolute.
   // Empty: `masks/` in the capture folder when it exists, else no masks.
   std::string masks;
-  // ROS 2 bags (io/ros2_bag.h): the left and right image topics (both or neither; empty = try
+  // ROS 1 and ROS 2 bags (io/ros_bag.h): the left and right image topics (both or neither; empty = try
   // the usual ZED / RealSense / EuRoC / <prefix>/left|right names), how far apart (ms) the header
   // stamps of a left and a right image may be to form a pair, and a calibration file used instead
   // of the bag's CameraInfo topics (relative to the capture folder or as given; calibration.yaml,
@@ -105,16 +108,22 @@ class Capture {
   const std::string& format() const { return format_; }
   // Image layout: "folders" (left/ + right/), "flat-pairs" (leftNN.jpg + rightNN.jpg in one
   // folder), "side-by-side" (frames/), "side-by-side-video", "two-videos", "euroc" (mav0/cam0 +
-  // mav0/cam1), "ros2-bag".
+  // mav0/cam1), "ros1-bag", "ros2-bag".
   const std::string& layout() const { return layout_; }
   // Calibration source: "calibration.yaml", "opencv-stereo-calib", "zed-conf", "euroc-sensor-yaml",
-  // "kalibr-camchain", "camera-info" (a ROS 2 bag's CameraInfo topics).
+  // "kalibr-camchain", "camera-info" (a ROS bag's CameraInfo topics).
   const std::string& calibration_format() const { return calibration_format_; }
   const StereoCalibration& calibration() const { return calibration_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
 
   size_t size() const { return frame_names_.size(); }
   const std::string& frame_name(size_t i) const { return frame_names_.at(i); }
+  // When frame i was taken, ns since the Unix epoch: the left image's header stamp in ROS bags,
+  // -1 when the layout records no time.
+  int64_t stamp_ns(size_t i) const { return frame_stamps_ns_.empty() ? -1 : frame_stamps_ns_.at(i); }
+  // The left camera's frame name as the recording gives it (a ROS bag's header.frame_id of the
+  // first left image), "" when the layout names none.
+  const std::string& camera_frame_id() const { return camera_frame_id_; }
   // Paths of a frame's images relative to the capture root, as COLMAP exports name them
   // ("left/000012.png"); for side-by-side sources a synthetic name of the same shape.
   virtual std::string LeftImageName(size_t i) const = 0;
@@ -142,6 +151,8 @@ class Capture {
   StereoCalibration calibration_;
   std::vector<std::string> frame_names_;
   std::vector<std::string> warnings_;
+  std::vector<int64_t> frame_stamps_ns_;  // Per frame, or empty (no stamps).
+  std::string camera_frame_id_;
 
  private:
   // Resolves the masks folder and each image's mask file; called by Open() once the layout is

@@ -75,7 +75,7 @@ void OutputGuard::AddCapture(const std::string& path, const CaptureOptions& opti
   in_capture(options.masks, "--capture.masks");
   in_capture(options.left_video, "--capture.left_video");
   in_capture(options.right_video, "--capture.right_video");
-  // A ROS 2 bag's calibration file: relative to the bag's folder when it is there, else as given.
+  // A ROS bag's calibration file: relative to the bag's folder when it is there, else as given.
   if (!options.calibration.empty()) {
     AddInput(options.calibration, "--capture.calibration");
     if (fs::path(options.calibration).is_relative()) {

@@ -245,7 +245,7 @@ TEST(Ros2Bag, CalibrationFileOrNone) {
               {"capture.calibration", "missing.yaml"});
   // Not a bag: the option is refused rather than ignored.
   o.calibration = (BoxOrbit() / "calibration.yaml").string();
-  ExpectError([&] { Capture::Open(BoxOrbit().string(), o); }, {"ROS 2 bags only"});
+  ExpectError([&] { Capture::Open(BoxOrbit().string(), o); }, {"ROS bags only"});
 }
 
 TEST(Ros2Bag, ImageSizeDiffersFromCameraInfo) {
