@@ -1,7 +1,8 @@
 # Installation and the CMake package (find_package(aerograsp), targets aerograsp::...).
 #
 # The drone-side runtime (component `runtime`): the libraries aerograsp_io, aerograsp_features and
-# aerograsp_runtime (OpenCV, Eigen, nlohmann-json, SQLite; no Ceres, Qt or VTK), their headers under
+# aerograsp_runtime (OpenCV, Eigen, nlohmann-json, SQLite, the rosbag storage library when
+# found; no Ceres, Qt or VTK), their headers under
 # include/aerograsp/ with the source tree's paths (io/..., modeling/...), and the package files
 # under lib/cmake/aerograsp. A consumer writes
 #   find_package(aerograsp REQUIRED)
@@ -36,7 +37,7 @@ install(FILES modeling/features/features.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/features COMPONENT runtime)
 install(FILES
     modeling/runtime/annotate.h modeling/runtime/arm.h modeling/runtime/detector.h
-    modeling/runtime/stereo_features.h
+    modeling/runtime/ros_json.h modeling/runtime/stereo_features.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/runtime COMPONENT runtime)
 
 install(EXPORT aerograspTargets
@@ -54,5 +55,6 @@ write_basic_package_version_file(
 install(FILES
     ${PROJECT_BINARY_DIR}/aerograspConfig.cmake
     ${PROJECT_BINARY_DIR}/aerograspConfigVersion.cmake
+    ${PROJECT_SOURCE_DIR}/cmake/FindRosbagStorage.cmake
   DESTINATION ${AEROGRASP_INSTALL_CMAKEDIR}
   COMPONENT runtime)

@@ -1,4 +1,18 @@
 find_package(SQLite3 REQUIRED)  # ROS 2 bags (ros2_bag.cc).
+# ROS 1 bags (ros1_bag.cc): on by default where Debian's rosbag storage library is found; without
+# it the reader says that this build has no ROS 1 support.
+find_package(RosbagStorage QUIET)
+option(AEROGRASP_WITH_ROS1 "Read ROS 1 bags (librosbag-storage-dev, libsensor-msgs-dev)"
+  ${RosbagStorage_FOUND})
+if(AEROGRASP_WITH_ROS1 AND NOT RosbagStorage_FOUND)
+  message(FATAL_ERROR "AEROGRASP_WITH_ROS1 needs Debian's rosbag storage library "
+    "(apt-get install librosbag-storage-dev libsensor-msgs-dev libroscpp-core-dev)")
+endif()
+if(AEROGRASP_WITH_ROS1)
+  message(STATUS "ROS 1 bags: on (${RosbagStorage_LIBRARY})")
+else()
+  message(STATUS "ROS 1 bags: off (librosbag-storage-dev not found or AEROGRASP_WITH_ROS1=OFF)")
+endif()
 
 aerograsp_add_library(NAME aerograsp_io
   SRCS
@@ -13,7 +27,9 @@ aerograsp_add_library(NAME aerograsp_io
     output_guard.cc
     progress.cc
     rectify.cc
+    ros1_bag.cc
     ros2_bag.cc
+    ros_bag.cc
     text.cc
     units.cc
   PUBLIC_LINK
@@ -21,8 +37,11 @@ aerograsp_add_library(NAME aerograsp_io
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
     Threads::Threads
-  PRIVATE_LINK SQLite::SQLite3
+  PRIVATE_LINK SQLite::SQLite3 $<$<BOOL:${AEROGRASP_WITH_ROS1}>:RosbagStorage::RosbagStorage>
 )
+if(AEROGRASP_WITH_ROS1)
+  target_compile_definitions(aerograsp_io PRIVATE AEROGRASP_HAVE_ROSBAG)
+endif()
 
 aerograsp_add_test(NAME io_options_test SRCS options_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_calibration_test SRCS calibration_test.cc LINK aerograsp_io)
@@ -33,3 +52,15 @@ aerograsp_add_test(NAME io_output_guard_test SRCS output_guard_test.cc LINK aero
 aerograsp_add_test(NAME io_atomic_file_test SRCS atomic_file_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_image_file_test SRCS image_file_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_ros2_bag_test SRCS ros2_bag_test.cc LINK aerograsp_io SQLite::SQLite3)
+if(AEROGRASP_WITH_ROS1)
+  aerograsp_add_test(NAME io_ros1_bag_test SRCS ros1_bag_test.cc
+    LINK aerograsp_io RosbagStorage::RosbagStorage)
+  # Writes a capture as a ROS 1 bag, for tests/ros1_bag_cli_test.sh.
+  if(AEROGRASP_BUILD_TESTS)
+    add_executable(ros1_bag_from_capture testing/ros1_bag_from_capture.cc)
+    target_link_libraries(ros1_bag_from_capture PRIVATE aerograsp_io RosbagStorage::RosbagStorage)
+    target_compile_options(ros1_bag_from_capture PRIVATE ${AEROGRASP_WARNINGS})
+    set_target_properties(ros1_bag_from_capture PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  endif()
+endif()

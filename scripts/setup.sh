@@ -11,6 +11,7 @@ PACKAGES=(
   libvtk9-dev libvtk9-qt-dev qtbase5-dev libqt5opengl5-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
   libsqlite3-dev colmap
+  librosbag-storage-dev libsensor-msgs-dev libroscpp-core-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
   xvfb xauth mesa-utils libgl1-mesa-dri
 )
