@@ -69,11 +69,12 @@ struct CaptureOptions {
   // Folder of per-image masks (see "Masks" above), relative to the capture folder or absolute.
   // Empty: `masks/` in the capture folder when it exists, else no masks.
   std::string masks;
-  // ROS 1 and ROS 2 bags (io/ros_bag.h): the left and right image topics (both or neither; empty = try
-  // the usual ZED / RealSense / EuRoC / <prefix>/left|right names), how far apart (ms) the header
-  // stamps of a left and a right image may be to form a pair, and a calibration file used instead
-  // of the bag's CameraInfo topics (relative to the capture folder or as given; calibration.yaml,
-  // a Kalibr camchain*.yaml or a ZED SN*.conf). The calibration file is for bags only.
+  // ROS 1 and ROS 2 bags (io/ros_bag.h): the left and right image topics (both or neither; empty =
+  // try the usual ZED / RealSense / EuRoC / <prefix>/left|right names), how far apart (ms) the
+  // header stamps of a left and a right image may be to form a pair, and a calibration file used
+  // instead of the bag's CameraInfo topics (relative to the capture folder or as given;
+  // calibration.yaml, a Kalibr camchain*.yaml or a ZED SN*.conf). The calibration file is for bags
+  // only.
   std::string left_topic;
   std::string right_topic;
   double stamp_tolerance_ms = 5.0;
@@ -120,7 +121,9 @@ class Capture {
   const std::string& frame_name(size_t i) const { return frame_names_.at(i); }
   // When frame i was taken, ns since the Unix epoch: the left image's header stamp in ROS bags,
   // -1 when the layout records no time.
-  int64_t stamp_ns(size_t i) const { return frame_stamps_ns_.empty() ? -1 : frame_stamps_ns_.at(i); }
+  int64_t stamp_ns(size_t i) const {
+    return frame_stamps_ns_.empty() ? -1 : frame_stamps_ns_.at(i);
+  }
   // The left camera's frame name as the recording gives it (a ROS bag's header.frame_id of the
   // first left image), "" when the layout names none.
   const std::string& camera_frame_id() const { return camera_frame_id_; }

@@ -14,6 +14,7 @@
 #include <mutex>
 #include <vector>
 
+#include <console_bridge/console.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -57,8 +58,8 @@ void CheckBagHeader(const std::string& path) {
   }
   auto truncated = [&](uint64_t offset, const std::string& what,
                        const std::string& hint = "is the bag complete?") {
-    return Error(path + ": truncated at byte " + std::to_string(size) + ": " + what +
-                 " at byte " + std::to_string(offset) + " (" + hint + ")");
+    return Error(path + ": truncated at byte " + std::to_string(size) + ": " + what + " at byte " +
+                 std::to_string(offset) + " (" + hint + ")");
   };
   uint32_t header_len = 0;
   if (!in.read(reinterpret_cast<char*>(&header_len), 4))
@@ -84,8 +85,9 @@ void CheckBagHeader(const std::string& path) {
   }
   if (!found_op) throw Error(path + ": the record at byte 13 is not the bag's file header");
   if (index_pos == 0) {
-    throw Error(path + ": the bag has no index (it was not closed: the recording was cut short; "
-                       "`rosbag reindex` repairs it)");
+    throw Error(path +
+                ": the bag has no index (it was not closed: the recording was cut short; "
+                "`rosbag reindex` repairs it)");
   }
   if (index_pos >= size) {
     throw truncated(index_pos, "the index should start",
@@ -118,6 +120,8 @@ std::string ExpectedMd5(RosMessageKind kind) {
 class Ros1Storage : public BagStorage {
  public:
   explicit Ros1Storage(std::string path) : path_(std::move(path)) {
+    // The library also logs what it throws to stderr; the Error it becomes says it once.
+    console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
     CheckBagHeader(path_);
     Library("cannot read the bag", [&] {
       bag_.open(path_, rosbag::bagmode::Read);
@@ -143,8 +147,9 @@ class Ros1Storage : public BagStorage {
   void CheckTopic(const std::string& topic) const override {
     const Entry& e = entries_.at(topic);
     if (!e.bad_md5.empty()) {
-      throw Error(path_ + ": topic " + topic + " holds " + e.type + " messages of another definition" +
-                  " (MD5 " + e.bad_md5 + ", expected " + ExpectedMd5(topics_.at(topic).kind) + ")");
+      throw Error(path_ + ": topic " + topic + " holds " + e.type +
+                  " messages of another definition" + " (MD5 " + e.bad_md5 + ", expected " +
+                  ExpectedMd5(topics_.at(topic).kind) + ")");
     }
   }
 
@@ -268,7 +273,7 @@ class Ros1Storage : public BagStorage {
   std::map<std::string, Entry> entries_;
   std::map<std::string, Topic> topics_;
   std::vector<rosbag::MessageInstance> messages_;  // Image messages by BagMessageRef::id.
-  mutable std::mutex mutex_;  // The library's file reads are not thread-safe.
+  mutable std::mutex mutex_;                       // The library's file reads are not thread-safe.
 };
 
 #endif  // AEROGRASP_HAVE_ROSBAG
@@ -299,9 +304,10 @@ std::unique_ptr<Capture> OpenRos1Bag(const std::string& path, const CaptureOptio
   return OpenBagCapture(std::make_unique<Ros1Storage>(path), path, root, "ros1-bag", options);
 #else
   (void)options;
-  throw Error(path + ": a ROS 1 bag, but this build of aerograsp has no ROS 1 support (it was "
-                     "configured without Debian's librosbag-storage-dev and libsensor-msgs-dev; "
-                     "install them, as scripts/setup.sh does, and configure again)");
+  throw Error(path +
+              ": a ROS 1 bag, but this build of aerograsp has no ROS 1 support (it was "
+              "configured without Debian's librosbag-storage-dev and libsensor-msgs-dev; "
+              "install them, as scripts/setup.sh does, and configure again)");
 #endif
 }
 

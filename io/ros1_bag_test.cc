@@ -134,9 +134,8 @@ TEST(Ros1Bag, NoCameraInfoNeedsACalibrationFile) {
   spec.camera_info = false;
   Write(dir.path() / "f.bag", spec);
   const std::string bag = (dir.path() / "f.bag").string();
-  ExpectError([&] { Capture::Open(bag); },
-              {"no calibration", "/cam0/camera_info is absent", "/cam1/camera_info",
-               "--capture.calibration"});
+  ExpectError([&] { Capture::Open(bag); }, {"no calibration", "/cam0/camera_info is absent",
+                                            "/cam1/camera_info", "--capture.calibration"});
   CaptureOptions o;
   o.calibration = (BoxOrbit() / "calibration.yaml").string();
   const auto capture = Capture::Open(bag, o);
@@ -152,8 +151,8 @@ TEST(Ros1Bag, ImageSizeDiffersFromCameraInfo) {
   spec.info_width = 1280;
   Write(dir.path() / "f.bag", spec);
   ExpectError([&] { Capture::Open((dir.path() / "f.bag").string()); },
-              {"topic /zed/zed_node/left/image_rect_color message 0", "received", "image is 960x540",
-               "describes 1280x540"});
+              {"topic /zed/zed_node/left/image_rect_color message 0", "received",
+               "image is 960x540", "describes 1280x540"});
 }
 
 TEST(Ros1Bag, UnpairedMessagesAreCountedInAWarning) {
@@ -252,6 +251,36 @@ TEST(Ros1Bag, EveryTruncationIsAnError) {
     const std::string cut = dir.Write("cut.bag", bytes.substr(0, n));
     EXPECT_THROW(Capture::Open(cut), Error) << n;
   }
+}
+
+TEST(Ros1Bag, CorruptedBytesGiveErrorsNotCrashes) {
+  TempDir dir;
+  Ros1BagSpec spec;
+  spec.frames = 2;
+  spec.compressed = true;
+  const fs::path bag = dir.path() / "f.bag";
+  Write(bag, spec);
+  const std::string bytes = testing_util::ReadFileBytes(bag);
+  // Each of ~60 positions set to 0xff and to 0x7f in turn: the bag opens and reads, or Error.
+  size_t errors = 0, opened = 0;
+  for (size_t pos = 13; pos < bytes.size(); pos += std::max<size_t>(1, bytes.size() / 60)) {
+    for (const char value : {'\xff', '\x7f'}) {
+      std::string corrupt = bytes;
+      corrupt[pos] = value;
+      const std::string file = dir.Write("corrupt.bag", corrupt);
+      try {
+        CaptureOptions o;
+        o.calibration = (BoxOrbit() / "calibration.yaml").string();
+        const auto capture = Capture::Open(file, o);
+        for (size_t i = 0; i < capture->size(); ++i) capture->Read(i);
+        ++opened;
+      } catch (const Error&) {
+        ++errors;
+      }
+    }
+  }
+  EXPECT_GT(errors, 0u);
+  EXPECT_GT(opened, 0u);  // Bytes inside the JPEG data, say.
 }
 
 }  // namespace

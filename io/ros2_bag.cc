@@ -11,7 +11,6 @@
 #include <map>
 #include <mutex>
 
-
 #include "io/error.h"
 
 namespace aerograsp {
@@ -348,14 +347,14 @@ class Ros2Storage : public BagStorage {
   }
 
   std::string MessageWhat(const std::string& topic, const BagMessageRef& m) const override {
-    return files_.at(m.file)->path() + ": topic " + topic + " message " +
-           std::to_string(m.index) + " (id " + std::to_string(m.id) + ")";
+    return files_.at(m.file)->path() + ": topic " + topic + " message " + std::to_string(m.index) +
+           " (id " + std::to_string(m.id) + ")";
   }
 
  private:
   struct Entry {
     std::string type;
-    std::vector<std::pair<size_t, int64_t>> ids;     // (file, topic id in it)
+    std::vector<std::pair<size_t, int64_t>> ids;  // (file, topic id in it)
     std::pair<std::string, std::string> not_cdr;  // (file, format) when not CDR somewhere.
   };
   std::vector<std::unique_ptr<BagFile>> files_;

@@ -124,8 +124,8 @@ cv::Mat DecodeRosCompressedImage(const std::string& format, const uint8_t* data,
                 "'; JPEG and PNG are supported)");
   }
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
-    throw Error(what + ": compressed image decodes to an unsupported pixel type (format '" + format +
-                "'; 8-bit grey or colour is supported)");
+    throw Error(what + ": compressed image decodes to an unsupported pixel type (format '" +
+                format + "'; 8-bit grey or colour is supported)");
   }
   return image;
 }
@@ -428,8 +428,7 @@ std::unique_ptr<Capture> OpenBagCapture(std::unique_ptr<BagStorage> storage, con
     calibration_format = "camera-info";
   }
   CheckImageSize(*storage, calibration, first_left, calibration.left, left.front(), left_topic);
-  CheckImageSize(*storage, calibration, first_right, calibration.right, right.front(),
-                 right_topic);
+  CheckImageSize(*storage, calibration, first_right, calibration.right, right.front(), right_topic);
   AddCalibrationWarnings(calibration, calibration_format, &warnings);
 
   auto capture = std::make_unique<BagCapture>(std::move(storage), left_topic, right_topic,

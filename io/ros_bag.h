@@ -57,9 +57,9 @@ struct RosCameraInfo {
   int height = 0;
   std::string distortion_model;
   std::vector<double> d;
-  std::array<double, 9> k{};   // Row-major 3x3.
-  std::array<double, 9> r{};   // Row-major 3x3, rectification rotation.
-  std::array<double, 12> p{};  // Row-major 3x4, rectified projection.
+  std::array<double, 9> k{};              // Row-major 3x3.
+  std::array<double, 9> r{};              // Row-major 3x3, rectification rotation.
+  std::array<double, 12> p{};             // Row-major 3x4, rectified projection.
   uint32_t binning_x = 0, binning_y = 0;  // 0 and 1 both mean "no binning".
   uint32_t roi_x_offset = 0, roi_y_offset = 0, roi_width = 0, roi_height = 0;  // 0 = full image.
 };
@@ -88,10 +88,10 @@ enum class RosMessageKind { kImage, kCompressedImage, kCameraInfo, kOther };
 
 // One message of a topic: where the storage finds it and its stamp.
 struct BagMessageRef {
-  size_t file = 0;     // Storage-defined (ROS 2: the .db3 file; ROS 1: 0).
-  int64_t id = 0;      // Storage-defined (ROS 2: the row id; ROS 1: the message's index).
-  int64_t stamp = 0;   // Header stamp in ns (the receive time when the header stamp is 0).
-  size_t index = 0;    // Position in the topic (receive order), for messages.
+  size_t file = 0;    // Storage-defined (ROS 2: the .db3 file; ROS 1: 0).
+  int64_t id = 0;     // Storage-defined (ROS 2: the row id; ROS 1: the message's index).
+  int64_t stamp = 0;  // Header stamp in ns (the receive time when the header stamp is 0).
+  size_t index = 0;   // Position in the topic (receive order), for messages.
 };
 
 // A bag format's access to its topics and messages.
