@@ -22,6 +22,7 @@
 #include "io/output_guard.h"
 #include "modeling/runtime/annotate.h"
 #include "modeling/runtime/detector.h"
+#include "modeling/runtime/ros_json.h"
 
 namespace aerograsp {
 namespace {
@@ -80,6 +81,7 @@ struct DetectState {
   std::string ground_truth;
   std::string output;
   std::string annotate;
+  std::string ros_frame_id;
   bool no_window = false;
   bool stop_on_bad_frame = false;
   CaptureOptions capture;
@@ -167,6 +169,13 @@ int RunDetect(DetectState& s, CommandContext& context) {
   GroundTruth gt;
   if (!s.ground_truth.empty()) gt = ReadGroundTruth(s.ground_truth);
 
+  // The frame the "ros" poses are given in: as asked, else the recording's name of the left
+  // camera frame (a bag's header.frame_id), else a ROS-style name for it.
+  const std::string ros_frame_id = !s.ros_frame_id.empty() ? s.ros_frame_id
+                                   : !capture->camera_frame_id().empty()
+                                       ? capture->camera_frame_id()
+                                       : std::string("left_camera_optical_frame");
+
   LineSink sink(s.output, !context.flags().json);
   Progress* progress = context.progress();
   BeginStage(progress, "detect", capture->size());
@@ -213,6 +222,8 @@ int RunDetect(DetectState& s, CommandContext& context) {
         }
         nlohmann::json line = DetectionToJson(d, frame.name);
         line["model_file"] = model_files[m];
+        line["ros"] =
+            DetectionToRosJson(d, detector.models()[m].grasps, capture->stamp_ns(i), ros_frame_id);
         line["time_ms"]["rectify"] = result.rectify_ms;
         line["time_ms"]["frame"] = result.total_ms;
         sink.Write(line);
@@ -311,6 +322,9 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
                   "Write each frame, annotated as the paper's Figure 6, to DIR");
   cmd->add_option("--ground-truth", state->ground_truth,
                   "Score against a rendered capture's gt.json: detection rate, pose errors");
+  cmd->add_option("--ros-frame-id", state->ros_frame_id,
+                  "frame_id of the ROS-shaped poses in each line's \"ros\" (default: the bag's "
+                  "left header.frame_id, else left_camera_optical_frame)");
   cmd->add_flag("--no-search-window", state->no_window,
                 "Search the whole frame every time (no moving search window, Algorithm 2)");
   cmd->add_flag("--stop-on-bad-frame", state->stop_on_bad_frame,

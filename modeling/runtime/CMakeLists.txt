@@ -5,10 +5,12 @@ aerograsp_add_library(NAME aerograsp_runtime
     arm.cc
     detector.cc
     annotate.cc
+    ros_json.cc
   PUBLIC_LINK aerograsp_features
 )
 
 aerograsp_add_test(NAME runtime_arm_test SRCS arm_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_ros_json_test SRCS ros_json_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_annotate_test SRCS annotate_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_stereo_features_test SRCS stereo_features_test.cc
   LINK aerograsp_runtime aerograsp_synth)
