@@ -23,3 +23,7 @@ add_test(NAME bad_input_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_in
 set_tests_properties(bad_input_cli_test PROPERTIES TIMEOUT 600)
 add_test(NAME ros2_bag_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros2_bag_cli_test.sh $<TARGET_FILE:aerograsp> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(ros2_bag_cli_test PROPERTIES TIMEOUT 600)
+if(AEROGRASP_WITH_ROS1 AND AEROGRASP_BUILD_TESTS)
+  add_test(NAME ros1_bag_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros1_bag_cli_test.sh $<TARGET_FILE:aerograsp> $<TARGET_FILE:ros1_bag_from_capture> WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(ros1_bag_cli_test PROPERTIES TIMEOUT 900)
+endif()
