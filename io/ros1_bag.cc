@@ -39,10 +39,13 @@ std::string TimeText(const ros::Time& t) {
   return buf;
 }
 
-// Checks the version line and the file header record, which the library reads without saying
-// where a file ends too early: throws Error with the offsets for a file that is not a complete
-// format 2.0 bag.
-void CheckBagHeader(const std::string& path) {
+// The largest chunk (uncompressed) accepted: the library allocates what a chunk header says.
+constexpr uint64_t kMaxChunkBytes = 1ull << 30;
+
+// Checks the version line and every record's lengths before the library reads the file: it
+// allocates what the lengths say and does not say where a file ends too early. Throws Error with
+// the offsets for a file that is not a complete format 2.0 bag.
+void CheckBagRecords(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open the bag file");
   in.seekg(0, std::ios::end);
@@ -61,38 +64,60 @@ void CheckBagHeader(const std::string& path) {
     return Error(path + ": truncated at byte " + std::to_string(size) + ": " + what + " at byte " +
                  std::to_string(offset) + " (" + hint + ")");
   };
-  uint32_t header_len = 0;
-  if (!in.read(reinterpret_cast<char*>(&header_len), 4))
-    throw truncated(13, "the file header record should start");
-  if (17 + static_cast<uint64_t>(header_len) > size)
-    throw truncated(17, "the file header record (" + std::to_string(header_len) + " bytes) starts");
-  std::string header(header_len, '\0');
-  in.read(&header[0], header_len);
   uint64_t index_pos = 0;
-  bool found_op = false;
-  for (size_t pos = 0; pos + 4 <= header.size();) {
-    uint32_t n = 0;
-    std::memcpy(&n, header.data() + pos, 4);
-    pos += 4;
-    if (n > header.size() - pos) break;
-    const std::string field = header.substr(pos, n);
-    pos += n;
-    const size_t eq = field.find('=');
-    if (eq == std::string::npos) continue;
-    const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
-    if (name == "op" && value.size() == 1) found_op = value[0] == 0x03;
-    if (name == "index_pos" && value.size() == 8) std::memcpy(&index_pos, value.data(), 8);
-  }
-  if (!found_op) throw Error(path + ": the record at byte 13 is not the bag's file header");
-  if (index_pos == 0) {
-    throw Error(path +
-                ": the bag has no index (it was not closed: the recording was cut short; "
-                "`rosbag reindex` repairs it)");
-  }
-  if (index_pos >= size) {
-    throw truncated(index_pos, "the index should start",
-                    "the recording was cut short or the copy is incomplete; `rosbag reindex` "
-                    "repairs a cut recording");
+  for (uint64_t pos = 13; pos < size;) {
+    uint32_t header_len = 0, data_len = 0;
+    if (size - pos < 4) throw truncated(pos, "a record should start");
+    in.seekg(static_cast<std::streamoff>(pos));
+    in.read(reinterpret_cast<char*>(&header_len), 4);
+    if (size - pos - 4 < static_cast<uint64_t>(header_len) + 4)
+      throw truncated(pos,
+                      "the record (header of " + std::to_string(header_len) + " bytes) starts");
+    std::string header(header_len, '\0');
+    in.read(&header[0], header_len);
+    in.read(reinterpret_cast<char*>(&data_len), 4);
+    if (!in || size - pos - 8 - header_len < data_len) {
+      throw truncated(pos, "the record (" + std::to_string(header_len) + " + " +
+                               std::to_string(data_len) + " bytes) starts");
+    }
+    int op = -1;
+    uint64_t value64 = 0;
+    uint32_t chunk_size = 0;
+    for (size_t at = 0; at + 4 <= header.size();) {
+      uint32_t n = 0;
+      std::memcpy(&n, header.data() + at, 4);
+      at += 4;
+      if (n > header.size() - at)
+        throw Error(path + ": the record at byte " + std::to_string(pos) + " has a bad header");
+      const std::string field = header.substr(at, n);
+      at += n;
+      const size_t eq = field.find('=');
+      if (eq == std::string::npos) continue;
+      const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
+      if (name == "op" && value.size() == 1) op = static_cast<uint8_t>(value[0]);
+      if (name == "index_pos" && value.size() == 8) std::memcpy(&value64, value.data(), 8);
+      if (name == "size" && value.size() == 4) std::memcpy(&chunk_size, value.data(), 4);
+    }
+    if (pos == 13) {
+      if (op != 0x03) throw Error(path + ": the record at byte 13 is not the bag's file header");
+      index_pos = value64;
+      if (index_pos == 0) {
+        throw Error(path +
+                    ": the bag has no index (it was not closed: the recording was cut "
+                    "short; `rosbag reindex` repairs it)");
+      }
+      if (index_pos >= size) {
+        throw truncated(index_pos, "the index should start",
+                        "the recording was cut short or the copy is incomplete; `rosbag reindex` "
+                        "repairs a cut recording");
+      }
+    }
+    if (op == 0x05 && chunk_size > kMaxChunkBytes) {
+      throw Error(path + ": the chunk at byte " + std::to_string(pos) + " claims " +
+                  std::to_string(chunk_size) + " bytes uncompressed (at most " +
+                  std::to_string(kMaxChunkBytes) + " are read)");
+    }
+    pos += 8 + static_cast<uint64_t>(header_len) + data_len;
   }
 }
 
@@ -122,7 +147,7 @@ class Ros1Storage : public BagStorage {
   explicit Ros1Storage(std::string path) : path_(std::move(path)) {
     // The library also logs what it throws to stderr; the Error it becomes says it once.
     console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
-    CheckBagHeader(path_);
+    CheckBagRecords(path_);
     Library("cannot read the bag", [&] {
       bag_.open(path_, rosbag::bagmode::Read);
       rosbag::View all(bag_);

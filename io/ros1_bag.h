@@ -7,8 +7,11 @@
 // calibration and frame names are io/ros_bag.h's, as for ROS 2 bags; the capture's path is the
 // bag's folder (a relative --capture.calibration is looked up there).
 //
-// A bag that was not closed (a recording cut short) has no index: it is refused with the offset
-// where the index should start and the file's size (`rosbag reindex` repairs such bags).
+// Before the library reads a bag, every record's lengths are checked against the file (the
+// library allocates what they say): a bag that was not closed (a recording cut short) or a
+// truncated copy is refused with the offset where the index or the cut record should start and the
+// file's size (`rosbag reindex` repairs cut recordings); a chunk claiming over 1 GB uncompressed is
+// refused.
 //
 // Optional at build time: without librosbag-storage-dev, RosbagSupported() is false and
 // OpenRos1Bag throws Error saying that this build has no ROS 1 support.

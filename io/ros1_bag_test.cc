@@ -224,14 +224,15 @@ TEST(Ros1Bag, TruncatedBagNamesTheOffsets) {
   ExpectError([&] { Capture::Open(bag.string()); },
               {bag.string(), "truncated at byte " + std::to_string(size / 2),
                "the index should start at byte"});
-  // Cut in the index (the file's last bytes): the library's message, with the file.
+  // Cut in the index (the file's last bytes): the record cut short.
   Write(bag, spec);
   fs::resize_file(bag, size - 10);
-  ExpectError([&] { Capture::Open(bag.string()); }, {bag.string(), "rosbag:"});
+  ExpectError([&] { Capture::Open(bag.string()); },
+              {bag.string(), "truncated at byte " + std::to_string(size - 10), "the record ("});
   // Cut in the file header.
   fs::resize_file(bag, 20);
   ExpectError([&] { Capture::Open(bag.string()); },
-              {bag.string(), "truncated at byte 20", "file header record"});
+              {bag.string(), "truncated at byte 20", "starts at byte 13"});
   fs::resize_file(bag, 5);
   ExpectError([&] { Capture::Open(bag.string()); }, {bag.string(), "not a ROS 1 bag"});
 }
