@@ -17,6 +17,8 @@ if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]+$ ]]; then
   shift
 fi
 ALL=(fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options fuzz_ground_truth)
+# ROS 1 bags: only where the rosbag storage library is installed (scripts/setup.sh).
+[ -f /usr/include/rosbag/bag.h ] && ALL+=(fuzz_ros1_bag)
 TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=("${ALL[@]}")
 for t in "${TARGETS[@]}"; do

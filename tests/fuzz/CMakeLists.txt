@@ -22,5 +22,10 @@ aerograsp_add_fuzzer(fuzz_capture)
 aerograsp_add_fuzzer(fuzz_options)
 aerograsp_add_fuzzer(fuzz_ground_truth ${PROJECT_SOURCE_DIR}/app/ground_truth.cc)
 
-add_custom_target(aerograsp_fuzzers DEPENDS
-  fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options fuzz_ground_truth)
+set(_aerograsp_fuzzers fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options
+  fuzz_ground_truth)
+if(AEROGRASP_WITH_ROS1)
+  aerograsp_add_fuzzer(fuzz_ros1_bag)
+  list(APPEND _aerograsp_fuzzers fuzz_ros1_bag)
+endif()
+add_custom_target(aerograsp_fuzzers DEPENDS ${_aerograsp_fuzzers})
