@@ -140,6 +140,7 @@ class Ros2BagSamples : public ::testing::Test {
     for (size_t i = 0; i < bag.size(); ++i) {
       const int64_t stamp = kStart + static_cast<int64_t>(i) * kPeriod;
       EXPECT_EQ(bag.frame_name(i), std::to_string(stamp) + ".png");
+      EXPECT_EQ(bag.stamp_ns(i), stamp);
       EXPECT_EQ(bag.LeftImageName(i), "left/" + std::to_string(stamp) + ".png");
       EXPECT_EQ(bag.RightImageName(i), "right/" + std::to_string(stamp) + ".png");
       const StereoFrame a = bag.Read(i), b = folder->Read(i);
@@ -173,6 +174,7 @@ TEST_F(Ros2BagSamples, RawImagesMatchTheFolderCapture) {
   EXPECT_EQ(bag->calibration_format(), "camera-info");
   EXPECT_NE(bag->calibration().source.find("/zed/zed_node/left/camera_info"), std::string::npos);
   EXPECT_TRUE(bag->warnings().empty()) << bag->warnings().front();
+  EXPECT_EQ(bag->camera_frame_id(), "camera");  // The writer's header.frame_id.
   ExpectSameAsFolder(*bag);
 }
 
