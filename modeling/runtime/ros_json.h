@@ -39,7 +39,8 @@ nlohmann::json RosPoseStamped(const Eigen::Matrix4d& transform, int64_t stamp_ns
 
 // The "ros" object of a detection line (see above); null when the object was not found.
 // `model_grasps` are the model's grasps (Model::grasps), for quality and approach distance.
-nlohmann::json DetectionToRosJson(const Detection& detection, const std::vector<Grasp>& model_grasps,
-                                  int64_t stamp_ns, const std::string& frame_id);
+nlohmann::json DetectionToRosJson(const Detection& detection,
+                                  const std::vector<Grasp>& model_grasps, int64_t stamp_ns,
+                                  const std::string& frame_id);
 
 }  // namespace aerograsp
