@@ -20,3 +20,9 @@ if(AEROGRASP_BUILD_TESTS)
       -P ${PROJECT_SOURCE_DIR}/samples/runtime_consumer/consumer_test.cmake)
   _aerograsp_test_properties(runtime_consumer_install_test 600 2 install)
 endif()
+if(AEROGRASP_WITH_ROS1 AND AEROGRASP_BUILD_TESTS)
+  add_test(NAME ros1_bag_cli_test
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros1_bag_cli_test.sh $<TARGET_FILE:aerograsp> $<TARGET_FILE:ros1_bag_from_capture>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  _aerograsp_test_properties(ros1_bag_cli_test 900 40 "")
+endif()
