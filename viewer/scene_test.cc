@@ -1,5 +1,7 @@
 #include "viewer/scene.h"
 
+#include <dlfcn.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -30,6 +32,22 @@
 
 namespace aerograsp {
 namespace {
+
+// Under LeakSanitizer: each offscreen render window loads Mesa's software driver and unloads it
+// when it closes, and the allocations the driver kept (3 x 128 + 6 x 56 bytes, one set per
+// window) are then unreachable and reported as leaks of an unnamed module, which no suppression
+// can match. Held loaded for the whole run, the driver still reaches them: no report.
+class KeepMesaDriverLoaded : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    for (const char* path : {"/usr/lib/x86_64-linux-gnu/dri/swrast_dri.so",
+                             "/usr/lib/aarch64-linux-gnu/dri/swrast_dri.so"}) {
+      if (std::filesystem::exists(path) && dlopen(path, RTLD_LAZY | RTLD_NODELETE)) break;
+    }
+  }
+};
+const ::testing::Environment* const kMesaDriver =
+    ::testing::AddGlobalTestEnvironment(new KeepMesaDriverLoaded);
 
 // Points on the top (z = 0.07) and the +y side of a 0.16 x 0.10 x 0.07 box, one view, one grasp.
 Model SmallModel() {

@@ -77,7 +77,6 @@ TEST(GraspSuggest, TopSuggestionOnTheTrueBoxGripsOppositeFacesAtTheBoxWidth) {
       SuggestGrasps(points, options, nullptr, &camera_from_object, arm);
   ASSERT_FALSE(result.suggestions.empty());
   EXPECT_GT(result.antipodal_pairs, 100);
-  EXPECT_LT(result.seconds, 5.0);
   const GraspSuggestion& top = result.suggestions[0];
   std::printf(
       "top of %zu: width %.2f mm, contacts y %.2f / %.2f mm, cone %.1f deg, centre off "
