@@ -40,28 +40,27 @@ void RegisterBenchRenderCommand(CLI::App& bench, RunFunction* run) {
     std::vector<std::string> kinds;
     std::stringstream list(c->kinds);
     for (std::string k; std::getline(list, k, ',');) kinds.push_back(k);
-    for (const auto& kind : kinds) {
+    auto options_for = [c, width, height](const std::string& kind) {
       SynthOptions o;
       o.kind = kind;
       o.frames = c->frames;
       o.width = width;
       o.height = height;
       o.samples_per_axis = c->samples_per_axis;
+      return o;
+    };
+    for (const auto& kind : kinds) {
+      const SynthOptions o = options_for(kind);
       std::string error;
       if (!o.Check(&error)) throw Error("--kinds " + kind + ": " + error);
     }
-    *run = [c, kinds, width, height](CommandContext& ctx) -> int {
+    *run = [kinds, width, height, options_for](CommandContext& ctx) -> int {
       std::ostringstream table;
       table << "| kind | size | rays/pixel | set-up s | wall s/frame | CPU s/frame | threads |\n"
                "|---|---|---|---|---|---|---|\n";
       nlohmann::json out = nlohmann::json::array();
       for (const auto& kind : kinds) {
-        SynthOptions o;
-        o.kind = kind;
-        o.frames = c->frames;
-        o.width = width;
-        o.height = height;
-        o.samples_per_axis = c->samples_per_axis;
+        const SynthOptions o = options_for(kind);
         Stopwatch setup;
         SynthRenderer renderer(o);
         const double setup_s = setup.ElapsedSeconds();

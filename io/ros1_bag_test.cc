@@ -18,6 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing_util::ExpectError;
+using testing_util::ExpectSameCalibration;
 using testing_util::Ros1BagSpec;
 using testing_util::TempDir;
 
@@ -30,26 +31,6 @@ std::unique_ptr<Capture> Folder() { return Capture::Open(BoxOrbit().string()); }
 
 void Write(const fs::path& bag, const Ros1BagSpec& spec) {
   testing_util::WriteRos1Bag(*Folder(), bag.string(), spec);
-}
-
-void ExpectSameCalibration(const StereoCalibration& a, const StereoCalibration& b) {
-  const CameraIntrinsics* ca[2] = {&a.left, &a.right};
-  const CameraIntrinsics* cb[2] = {&b.left, &b.right};
-  for (int i = 0; i < 2; ++i) {
-    EXPECT_EQ(ca[i]->width, cb[i]->width);
-    EXPECT_EQ(ca[i]->height, cb[i]->height);
-    EXPECT_NEAR(ca[i]->fx, cb[i]->fx, 1e-9);
-    EXPECT_NEAR(ca[i]->fy, cb[i]->fy, 1e-9);
-    EXPECT_NEAR(ca[i]->cx, cb[i]->cx, 1e-9);
-    EXPECT_NEAR(ca[i]->cy, cb[i]->cy, 1e-9);
-    ASSERT_EQ(ca[i]->distortion.size(), cb[i]->distortion.size());
-    for (size_t j = 0; j < ca[i]->distortion.size(); ++j)
-      EXPECT_NEAR(ca[i]->distortion[j], cb[i]->distortion[j], 1e-9);
-  }
-  for (int j = 0; j < 9; ++j)
-    EXPECT_NEAR(a.right_from_left_R.val[j], b.right_from_left_R.val[j], 1e-9) << j;
-  for (int j = 0; j < 3; ++j)
-    EXPECT_NEAR(a.right_from_left_t[j], b.right_from_left_t[j], 1e-9) << j;
 }
 
 void ExpectSameAsFolder(const Capture& bag, const Ros1BagSpec& spec) {

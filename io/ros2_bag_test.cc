@@ -21,6 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing_util::ExpectError;
+using testing_util::ExpectSameCalibration;
 using testing_util::Ros2BagWriter;
 using testing_util::TempDir;
 
@@ -93,26 +94,6 @@ void WriteBag(const fs::path& dir, const BagSpec& spec) {
       w.Write(side == 0 ? left : right, s + 3000000, msg);  // received 3 ms later
     }
   }
-}
-
-void ExpectSameCalibration(const StereoCalibration& a, const StereoCalibration& b) {
-  const CameraIntrinsics* ca[2] = {&a.left, &a.right};
-  const CameraIntrinsics* cb[2] = {&b.left, &b.right};
-  for (int i = 0; i < 2; ++i) {
-    EXPECT_EQ(ca[i]->width, cb[i]->width);
-    EXPECT_EQ(ca[i]->height, cb[i]->height);
-    EXPECT_NEAR(ca[i]->fx, cb[i]->fx, 1e-9);
-    EXPECT_NEAR(ca[i]->fy, cb[i]->fy, 1e-9);
-    EXPECT_NEAR(ca[i]->cx, cb[i]->cx, 1e-9);
-    EXPECT_NEAR(ca[i]->cy, cb[i]->cy, 1e-9);
-    ASSERT_EQ(ca[i]->distortion.size(), cb[i]->distortion.size());
-    for (size_t j = 0; j < ca[i]->distortion.size(); ++j)
-      EXPECT_NEAR(ca[i]->distortion[j], cb[i]->distortion[j], 1e-9);
-  }
-  for (int j = 0; j < 9; ++j)
-    EXPECT_NEAR(a.right_from_left_R.val[j], b.right_from_left_R.val[j], 1e-9) << j;
-  for (int j = 0; j < 3; ++j)
-    EXPECT_NEAR(a.right_from_left_t[j], b.right_from_left_t[j], 1e-9) << j;
 }
 
 // The two full bags are written once for the suite.

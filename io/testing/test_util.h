@@ -1,5 +1,5 @@
 // Test helpers shared by the io tests (header-only, test code only): where the shared real data
-// lives, scratch folders, and checking an Error's message.
+// lives, scratch folders, checking an Error's message, comparing two calibrations.
 #pragma once
 
 #include <unistd.h>
@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/calibration.h"
 #include "io/error.h"
 
 namespace aerograsp {
@@ -68,6 +69,28 @@ void ExpectError(F f, std::initializer_list<std::string> parts) {
           << "message '" << e.what() << "' lacks '" << p << "'";
     }
   }
+}
+
+// Expects two calibrations to agree: sizes exactly, intrinsics, distortion and extrinsics to
+// 1e-9.
+inline void ExpectSameCalibration(const StereoCalibration& a, const StereoCalibration& b) {
+  const CameraIntrinsics* ca[2] = {&a.left, &a.right};
+  const CameraIntrinsics* cb[2] = {&b.left, &b.right};
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(ca[i]->width, cb[i]->width);
+    EXPECT_EQ(ca[i]->height, cb[i]->height);
+    EXPECT_NEAR(ca[i]->fx, cb[i]->fx, 1e-9);
+    EXPECT_NEAR(ca[i]->fy, cb[i]->fy, 1e-9);
+    EXPECT_NEAR(ca[i]->cx, cb[i]->cx, 1e-9);
+    EXPECT_NEAR(ca[i]->cy, cb[i]->cy, 1e-9);
+    ASSERT_EQ(ca[i]->distortion.size(), cb[i]->distortion.size());
+    for (size_t j = 0; j < ca[i]->distortion.size(); ++j)
+      EXPECT_NEAR(ca[i]->distortion[j], cb[i]->distortion[j], 1e-9);
+  }
+  for (int j = 0; j < 9; ++j)
+    EXPECT_NEAR(a.right_from_left_R.val[j], b.right_from_left_R.val[j], 1e-9) << j;
+  for (int j = 0; j < 3; ++j)
+    EXPECT_NEAR(a.right_from_left_t[j], b.right_from_left_t[j], 1e-9) << j;
 }
 
 }  // namespace testing_util
