@@ -607,12 +607,17 @@ struct Detector::Impl {
     int hamming_words = 0;
     // Keypoint size at the finest scale (ORB's patch size); 0 = do not weight by scale.
     double base_size = 0;
-    // Moving window state.
+    // Moving window state: the window and depth range of the current frame (PredictWindow), and
+    // from the last detection (UpdateWindow) the projected box, its depths, its time and the
+    // image velocity of its centre (px per time unit, from the detection before it).
     cv::Rect window;
     double window_min_depth_m = 0, window_max_depth_m = 0;  // 0 = the stereo depth limits.
+    bool tracked = false;  // The last frame found the object: the box below is valid.
+    double box_x0 = 0, box_y0 = 0, box_x1 = 0, box_y1 = 0, box_z0 = 0, box_z1 = 0;
     bool has_last = false;
+    double last_time = 0;
     Eigen::Vector2d last_centre_px = Eigen::Vector2d::Zero();
-    Eigen::Vector2d motion_px = Eigen::Vector2d::Zero();
+    Eigen::Vector2d velocity_px = Eigen::Vector2d::Zero();
   };
 
   std::vector<Model> models;
@@ -625,6 +630,9 @@ struct Detector::Impl {
   StereoPinhole pinhole;
   cv::Rect full;
   std::vector<ModelState> states;
+  // Time of the last frame (Process's timestamp, or the frame count for untimed calls).
+  bool has_time = false;
+  double last_time = 0;
 
   // `features` may have sub-pixel refinement pending (refined in place for the pairs used).
   // `pair_matches` (optional) receives the scene-to-model matches of the stereo pairs
@@ -704,7 +712,18 @@ struct Detector::Impl {
   std::vector<Correspondence> GuidedMatches(size_t m, const StereoFeatures& features,
                                             const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                                             const std::vector<Correspondence>& matched) const;
-  void UpdateWindow(size_t m, const Detection& detection);
+  // After a frame at time t: the state the next window is predicted from.
+  void UpdateWindow(size_t m, const Detection& detection, double t);
+  // The window and depth range of model m for a frame at time t.
+  void PredictWindow(size_t m, double t);
+  // The cache key of a search: feature type, window, depth range.
+  static std::string SearchKey(const std::string& feature_key, const cv::Rect& window,
+                               const StereoMatchOptions& stereo) {
+    std::ostringstream key;
+    key << feature_key << "|" << window.x << "," << window.y << "," << window.width << ","
+        << window.height << "|" << stereo.min_depth_m << "," << stereo.max_depth_m;
+    return key.str();
+  }
   // Whether every corner of model m's bounding box lies between depths z0 and z1 under the pose.
   bool ObjectWithinDepths(size_t m, const Eigen::Matrix4d& left_rect_from_object, double z0,
                           double z1) const {
@@ -833,9 +852,39 @@ const DetectorOptions& Detector::options() const { return impl_->options; }
 void Detector::Reset() {
   for (auto& s : impl_->states) {
     s.window = impl_->full;
+    s.window_min_depth_m = s.window_max_depth_m = 0;
+    s.tracked = false;
     s.has_last = false;
-    s.motion_px.setZero();
+    s.velocity_px.setZero();
   }
+}
+
+bool Detector::NextSearchIsWholeFrame() const {
+  if (!impl_->options.moving_window) return true;
+  for (const auto& s : impl_->states) {
+    if (s.tracked) return false;
+  }
+  return true;
+}
+
+PrecomputedFeatures Detector::ExtractWholeFrame(const cv::Mat& left_rect,
+                                                const cv::Mat& right_rect) const {
+  // Reads only what the constructor set (extractors, rectification, options).
+  const Impl& d = *impl_;
+  PrecomputedFeatures out;
+  for (const auto& s : d.states) {
+    const std::string key = Impl::SearchKey(s.feature_key, d.full, d.stereo_options);
+    bool have = false;
+    for (const auto& e : out.entries) have = have || e.key == key;
+    if (have) continue;
+    PrecomputedFeatures::Entry e;
+    e.key = key;
+    e.features = ComputeStereoFeatures(left_rect, right_rect, d.rectified, *s.extractor,
+                                       d.stereo_options, cv::Rect(), &e.timings,
+                                       /*defer_subpixel=*/true);
+    out.entries.push_back(std::move(e));
+  }
+  return out;
 }
 
 FrameDetections Detector::Process(const StereoFrame& frame) {
@@ -844,7 +893,23 @@ FrameDetections Detector::Process(const StereoFrame& frame) {
 
 FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
                                   const cv::Mat& right) {
+  return Process(name, left, right, impl_->has_time ? impl_->last_time + 1 : 0);
+}
+
+FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
+                                  const cv::Mat& right, double timestamp_s) {
   Stopwatch clock;
+  cv::Mat left_rect, right_rect;
+  Rectify(name, left, right, &left_rect, &right_rect);
+  const double rectify_ms = clock.ElapsedMs();
+  FrameDetections out = ProcessRectified(name, left_rect, right_rect, timestamp_s);
+  out.rectify_ms = rectify_ms;
+  out.total_ms = clock.ElapsedMs();
+  return out;
+}
+
+void Detector::Rectify(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+                       cv::Mat* left_rect, cv::Mat* right_rect) const {
   const RectifiedStereo& r = impl_->rectified;
   for (const cv::Mat* image : {&left, &right}) {
     if (image->empty() || image->cols != r.width || image->rows != r.height) {
@@ -866,19 +931,23 @@ FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
       gray[i] = *in[i];
     }
   }
-  cv::Mat left_rect, right_rect;
-  r.Rectify(gray[0], gray[1], &left_rect, &right_rect);
-  const double rectify_ms = clock.ElapsedMs();
-  FrameDetections out = ProcessRectified(name, left_rect, right_rect);
-  out.rectify_ms = rectify_ms;
-  out.total_ms = clock.ElapsedMs();
-  return out;
+  r.Rectify(gray[0], gray[1], left_rect, right_rect);
 }
 
 FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Mat& left_rect,
                                            const cv::Mat& right_rect) {
+  return ProcessRectified(name, left_rect, right_rect, impl_->has_time ? impl_->last_time + 1 : 0);
+}
+
+FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Mat& left_rect,
+                                           const cv::Mat& right_rect, double timestamp_s,
+                                           PrecomputedFeatures* precomputed) {
   Impl& d = *impl_;
   Stopwatch clock;
+  if (!std::isfinite(timestamp_s)) {
+    throw Error("frame " + name + ": timestamp " + std::to_string(timestamp_s) +
+                " is not a finite number of seconds");
+  }
   if (left_rect.type() != CV_8UC1 || right_rect.type() != CV_8UC1 ||
       left_rect.size() != right_rect.size() || left_rect.cols != d.rectified.width ||
       left_rect.rows != d.rectified.height) {
@@ -886,17 +955,31 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
                 "rectified size " + std::to_string(d.rectified.width) + "x" +
                 std::to_string(d.rectified.height));
   }
+  // A time that does not increase: nothing can be predicted from the last frames.
+  if (d.has_time && !(timestamp_s > d.last_time)) Reset();
+  d.has_time = true;
+  d.last_time = timestamp_s;
   FrameDetections out;
   out.frame = name;
-  // Stereo features shared by models of the same feature type and window.
+  out.timestamp_s = timestamp_s;
+  // Stereo features shared by models of the same feature type and window (and those computed
+  // ahead); `reported`: a model's timings already count them.
   struct Cached {
     StereoFeatures features;
     StereoTimings timings;
+    bool reported = false;
   };
   std::map<std::string, Cached> cache;
+  if (precomputed) {
+    for (auto& e : precomputed->entries) {
+      cache[e.key] = Cached{std::move(e.features), e.timings, false};
+    }
+    precomputed->entries.clear();
+  }
   for (size_t m = 0; m < d.models.size(); ++m) {
     Impl::ModelState& s = d.states[m];
     Stopwatch model_clock;
+    d.PredictWindow(m, timestamp_s);
     // `last`: no full-frame retry follows, so the left-only fallback may run.
     auto run = [&](const cv::Rect& window, bool last) {
       const bool whole = window == d.full;
@@ -908,20 +991,18 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
         band = true;
         if (stereo.max_depth_m <= stereo.min_depth_m) stereo = d.stereo_options, band = false;
       }
-      std::ostringstream key;
-      key << (whole ? s.feature_key : s.window_feature_key) << "|" << window.x << "," << window.y
-          << "," << window.width << "," << window.height << "|" << stereo.min_depth_m << ","
-          << stereo.max_depth_m;
-      auto it = cache.find(key.str());
-      bool computed = false;
+      const std::string key =
+          Impl::SearchKey(whole ? s.feature_key : s.window_feature_key, window, stereo);
+      auto it = cache.find(key);
       if (it == cache.end()) {
         Cached c;
         c.features = ComputeStereoFeatures(
             left_rect, right_rect, d.rectified, whole ? *s.extractor : *s.window_extractor, stereo,
             whole ? cv::Rect() : window, &c.timings, /*defer_subpixel=*/true);
-        it = cache.emplace(key.str(), std::move(c)).first;
-        computed = true;
+        it = cache.emplace(key, std::move(c)).first;
       }
+      const bool computed = !it->second.reported;
+      it->second.reported = true;
       std::map<uint32_t, std::pair<float, int>> pair_matches;
       Detection det = d.DetectModel(m, it->second.features, left_rect, right_rect, &pair_matches);
       const bool use_left = d.options.left_only, use_right = d.options.right_only;
@@ -995,7 +1076,7 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
       det.time.pnp_ms += windowed.pnp_ms;
     }
     det.time.total_ms = model_clock.ElapsedMs();
-    d.UpdateWindow(m, det);
+    d.UpdateWindow(m, det, timestamp_s);
     out.detections.push_back(std::move(det));
   }
   out.total_ms = clock.ElapsedMs();
@@ -1512,13 +1593,12 @@ std::vector<Correspondence> Detector::Impl::GuidedMatches(
   return out;
 }
 
-void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
+void Detector::Impl::UpdateWindow(size_t m, const Detection& det, double time) {
   ModelState& s = states[m];
-  s.window_min_depth_m = s.window_max_depth_m = 0;
   if (!det.found) {
-    s.window = full;
+    s.tracked = false;
     s.has_last = false;
-    s.motion_px.setZero();
+    s.velocity_px.setZero();
     return;
   }
   const Eigen::Matrix3d R = det.left_rect_from_object.block<3, 3>(0, 0);
@@ -1528,7 +1608,7 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
   for (const auto& corner : s.corners_in_object) {
     const Eigen::Vector3d p = R * corner + t;
     if (p.z() < 0.02) {
-      s.window = full;
+      s.tracked = false;
       s.has_last = false;
       return;
     }
@@ -1541,18 +1621,34 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
     y1 = std::max(y1, u.y());
     centre += u / 8.0;
   }
-  s.motion_px = s.has_last ? Eigen::Vector2d(centre - s.last_centre_px) : Eigen::Vector2d::Zero();
+  const double dt = time - s.last_time;
+  s.velocity_px = s.has_last && dt > 0 ? Eigen::Vector2d((centre - s.last_centre_px) / dt)
+                                       : Eigen::Vector2d::Zero();
   s.last_centre_px = centre;
+  s.last_time = time;
   s.has_last = true;
+  s.tracked = true;
+  s.box_x0 = x0, s.box_y0 = y0, s.box_x1 = x1, s.box_y1 = y1, s.box_z0 = z0, s.box_z1 = z1;
+}
+
+void Detector::Impl::PredictWindow(size_t m, double time) {
+  ModelState& s = states[m];
+  s.window_min_depth_m = s.window_max_depth_m = 0;
+  s.window = full;
+  if (!s.tracked) return;
+  // The image motion since the last detection (constant velocity): over one frame of an evenly
+  // spaced stream the motion between the last two detections, further over a gap.
+  const Eigen::Vector2d motion_px = s.velocity_px * (time - s.last_time);
+  double x0 = s.box_x0, y0 = s.box_y0, x1 = s.box_x1, y1 = s.box_y1;
   if (options.predict_motion) {
-    x0 += s.motion_px.x();
-    x1 += s.motion_px.x();
-    y0 += s.motion_px.y();
-    y1 += s.motion_px.y();
+    x0 += motion_px.x();
+    x1 += motion_px.x();
+    y0 += motion_px.y();
+    y1 += motion_px.y();
   }
   const double margin = options.window_margin_px +
                         options.window_margin_ratio * std::max(x1 - x0, y1 - y0) +
-                        options.window_motion_gain * s.motion_px.norm();
+                        options.window_motion_gain * motion_px.norm();
   x0 -= margin;
   y0 -= margin;
   x1 += margin;
@@ -1575,8 +1671,8 @@ void Detector::Impl::UpdateWindow(size_t m, const Detection& det) {
   s.window = window & full;
   if (s.window.width < 8 || s.window.height < 8) s.window = full;
   if (options.window_depth_ratio > 0 && s.window != full) {
-    s.window_min_depth_m = z0 / (1 + options.window_depth_ratio);
-    s.window_max_depth_m = z1 * (1 + options.window_depth_ratio);
+    s.window_min_depth_m = s.box_z0 / (1 + options.window_depth_ratio);
+    s.window_max_depth_m = s.box_z1 * (1 + options.window_depth_ratio);
   }
 }
 

@@ -241,9 +241,21 @@ struct Detection {
 
 struct FrameDetections {
   std::string frame;
+  double timestamp_s = 0;  // Capture time given to Process (untimed calls: the frame count).
   double rectify_ms = 0;
   double total_ms = 0;
   std::vector<Detection> detections;  // One per model, in the detector's model order.
+};
+
+// Stereo features of a frame computed before its search (Detector::ExtractWholeFrame, on another
+// thread), handed to Detector::ProcessRectified.
+struct PrecomputedFeatures {
+  struct Entry {
+    std::string key;  // The search they serve: feature type, window and depth range.
+    StereoFeatures features;
+    StereoTimings timings;
+  };
+  std::vector<Entry> entries;
 };
 
 class Detector {
@@ -264,8 +276,37 @@ class Detector {
   // The same on an already rectified grey pair.
   FrameDetections ProcessRectified(const std::string& name, const cv::Mat& left_rect_gray,
                                    const cv::Mat& right_rect_gray);
+  // The same with the frame's capture time, seconds on any increasing clock. The moving window
+  // predicts the object's image motion over the time since its last detection (its image
+  // velocity times the elapsed time), so a skipped frame or a gap moves the window as far as the
+  // object moved. The untimed calls count frames instead (one unit per call), which is the same
+  // for evenly spaced frames. A time that does not increase resets the windows (whole frame);
+  // a non-finite one throws Error.
+  FrameDetections Process(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+                          double timestamp_s);
   // Forgets the search windows and motion (the next frame is searched in full).
   void Reset();
+
+  // --- Process in steps, for the streaming detector (modeling/runtime/stream_detector.h). ---
+  // Grey conversion and rectification as Process does them; throws Error naming the frame when
+  // an image is empty or not of the calibration's size. Const and thread-safe: may run while
+  // another thread is in ProcessRectified.
+  void Rectify(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+               cv::Mat* left_rect_gray, cv::Mat* right_rect_gray) const;
+  // The stereo features a whole-frame search of each model's feature type starts with. Const and
+  // thread-safe like Rectify.
+  PrecomputedFeatures ExtractWholeFrame(const cv::Mat& left_rect_gray,
+                                        const cv::Mat& right_rect_gray) const;
+  // Whether every model's next search starts in the whole frame (moving window off, or no model
+  // tracked): then ExtractWholeFrame computes what that search needs. Not thread-safe against
+  // ProcessRectified.
+  bool NextSearchIsWholeFrame() const;
+  // ProcessRectified with a capture time (as Process) and features computed ahead: an entry is
+  // used (moved from) where a search needs exactly it, the rest is computed as usual, so the
+  // detections are the same with or without them.
+  FrameDetections ProcessRectified(const std::string& name, const cv::Mat& left_rect_gray,
+                                   const cv::Mat& right_rect_gray, double timestamp_s,
+                                   PrecomputedFeatures* precomputed = nullptr);
 
   const RectifiedStereo& rectified() const;
   const std::vector<Model>& models() const;
