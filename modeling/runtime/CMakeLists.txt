@@ -4,6 +4,7 @@ aerograsp_add_library(NAME aerograsp_runtime
     stereo_features.cc
     arm.cc
     detector.cc
+    stream_detector.cc
     annotate.cc
   PUBLIC_LINK aerograsp_features
 )
@@ -25,6 +26,11 @@ if(AEROGRASP_BUILD_TESTS)
   set_target_properties(runtime_write_truth_model PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endif()
+
+aerograsp_add_test(NAME runtime_stream_detector_test
+  SRCS stream_detector_test.cc test_model_fixture.cc
+  LINK aerograsp_runtime aerograsp_synth
+  TIMEOUT 300 COST 60)
 
 # EuRoC: a model built with the modeling pipeline (only this test links it), detection on the other
 # frames.
