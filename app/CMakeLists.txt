@@ -10,6 +10,7 @@ add_executable(aerograsp
   cmd_build.cc
   build_summary.cc
   cmd_detect.cc
+  live_source.cc
   ground_truth.cc
   cmd_bench.cc
   bench_detect.cc

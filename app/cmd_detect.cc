@@ -1,10 +1,13 @@
 // `aerograsp detect MODEL... CAPTURE`: the online detector over a capture, one JSON line per frame
 // and model.
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -13,6 +16,7 @@
 #include "app/cli_options.h"
 #include "app/command.h"
 #include "app/ground_truth.h"
+#include "app/live_source.h"
 #include "app/pose_error.h"
 #include "io/atomic_file.h"
 #include "io/capture.h"
@@ -22,6 +26,7 @@
 #include "io/output_guard.h"
 #include "modeling/runtime/annotate.h"
 #include "modeling/runtime/detector.h"
+#include "modeling/runtime/stream_detector.h"
 
 namespace aerograsp {
 namespace {
@@ -82,6 +87,12 @@ struct DetectState {
   std::string annotate;
   bool no_window = false;
   bool stop_on_bad_frame = false;
+  // --live SOURCE (app/live_source.h): every input is a model.
+  std::string live;
+  double live_rate = 30;
+  std::string live_calibration;
+  std::string live_size = "1280x720";
+  int live_queue = 1;
   CaptureOptions capture;
   DetectorOptions detector;
   StereoMatchOptions stereo;
@@ -94,8 +105,14 @@ struct DetectState {
 // --write-config are written.
 OutputGuard DetectGuard(const DetectState& s) {
   OutputGuard guard;
-  for (size_t i = 0; i + 1 < s.inputs.size(); ++i) guard.AddInput(s.inputs[i], "MODEL");
-  if (!s.inputs.empty()) guard.AddCapture(s.inputs.back(), s.capture);
+  const size_t models = s.live.empty() ? s.inputs.size() - 1 : s.inputs.size();
+  for (size_t i = 0; i < models && i < s.inputs.size(); ++i) guard.AddInput(s.inputs[i], "MODEL");
+  if (s.live.empty() && !s.inputs.empty()) guard.AddCapture(s.inputs.back(), s.capture);
+  if (!s.live.empty() && std::filesystem::exists(s.live) &&
+      !std::filesystem::is_character_file(s.live)) {
+    guard.AddCapture(s.live, s.capture);
+  }
+  guard.AddInput(s.live_calibration, "--live-calibration");
   guard.AddInput(s.ground_truth, "--ground-truth");
   guard.AddOutput(s.output, "-o");
   guard.AddOutput(s.annotate, "--annotate");
@@ -106,8 +123,26 @@ OutputGuard DetectGuard(const DetectState& s) {
 // Usage errors (bad or out-of-range options, a bad config, an output onto an input) are thrown
 // while parsing, before any file is read, as in every command: exit code 2.
 void ApplyOptions(DetectState& s) {
-  for (size_t i = 0; i + 1 < s.inputs.size(); ++i) {
-    for (size_t j = i + 1; j + 1 < s.inputs.size(); ++j) {
+  const size_t models = s.live.empty() ? s.inputs.size() - 1 : s.inputs.size();
+  if (s.live.empty() && s.inputs.size() < 2) {
+    throw UsageError(
+        "give one or more models and then the capture (or the models and --live "
+        "SOURCE)");
+  }
+  if (!s.live.empty()) {
+    if (!s.ground_truth.empty()) throw UsageError("--ground-truth is for captures, not --live");
+    if (!s.annotate.empty()) throw UsageError("--annotate is for captures, not --live");
+    if (!(s.live_rate >= 0)) throw UsageError("--live-rate must be >= 0 frames per second");
+    if (s.live_queue < 1) throw UsageError("--live-queue must be at least 1");
+    int w = 0, h = 0;
+    char x = 0;
+    std::istringstream size(s.live_size);
+    if (!(size >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0 || !size.eof()) {
+      throw UsageError("--live-size '" + s.live_size + "' is not WIDTHxHEIGHT, e.g. 1280x720");
+    }
+  }
+  for (size_t i = 0; i < models; ++i) {
+    for (size_t j = i + 1; j < models; ++j) {
       if (SamePath(s.inputs[i], s.inputs[j])) {
         throw UsageError(s.inputs[j] + ": the model " + s.inputs[i] +
                          " is given twice (its detections could not be told apart)");
@@ -153,9 +188,171 @@ nlohmann::json BadFrameLine(const std::string& name, const std::string& error) {
   return {{"frame", name}, {"error", error}};
 }
 
+double MedianOf(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// `detect --live`: frames from a live source through the streaming detector; result lines as
+// for a capture (plus latency_ms, timestamp_s, dropped_before), a status line per second on
+// stderr, Ctrl-C ends the run normally.
+int RunDetectLive(DetectState& s, CommandContext& context) {
+  using Clock = std::chrono::steady_clock;
+  std::vector<Model> models;
+  for (const std::string& file : s.inputs) models.push_back(ReadModel(file));
+  LiveSourceOptions lo;
+  lo.rate_hz = s.live_rate;
+  lo.calibration = s.live_calibration;
+  lo.capture = s.capture;
+  char x = 0;
+  std::istringstream(s.live_size) >> lo.width >> x >> lo.height;
+  const auto source = LiveSource::Open(s.live, lo);
+  auto detector =
+      std::make_unique<Detector>(models, source->calibration(), s.detector, s.stereo, s.arm);
+  LineSink sink(s.output, !context.flags().json);
+  Progress* progress = context.progress();  // Ctrl-C requests a cancel through it.
+  const bool status = !context.flags().quiet;
+
+  // Filled by the detect thread (the callback), read by this one.
+  struct Counters {
+    std::mutex mutex;
+    size_t results = 0, bad = 0;
+    std::vector<size_t> found;
+    std::vector<double> latency_ms, second_latency_ms;
+    size_t second_results = 0, second_found = 0;
+    std::string first_bad;
+  } counters;
+  counters.found.assign(models.size(), 0);
+  StreamOptions so;
+  so.queue_capacity = s.live_queue;
+  StreamDetector stream(std::move(detector), so, [&](StreamResult&& r) {
+    if (!r.error.empty()) {
+      nlohmann::json line = BadFrameLine(r.name, r.error);
+      line["timestamp_s"] = r.timestamp_s;
+      sink.Write(line);
+      context.Warn("frame " + r.name + ": " + r.error);
+    }
+    size_t found = 0;
+    for (size_t m = 0; m < r.detections.detections.size(); ++m) {
+      const Detection& d = r.detections.detections[m];
+      found += d.found;
+      nlohmann::json line = DetectionToJson(d, r.name);
+      line["model_file"] = s.inputs[m];
+      line["time_ms"]["rectify"] = r.detections.rectify_ms;
+      line["time_ms"]["frame"] = r.detections.total_ms;
+      line["timestamp_s"] = r.timestamp_s;
+      line["latency_ms"] = r.latency_ms;
+      line["dropped_before"] = r.dropped_before;
+      sink.Write(line);
+    }
+    std::lock_guard<std::mutex> lock(counters.mutex);
+    ++counters.results;
+    ++counters.second_results;
+    if (!r.error.empty()) {
+      if (counters.bad++ == 0) counters.first_bad = r.name;
+      return;
+    }
+    for (size_t m = 0; m < r.detections.detections.size(); ++m) {
+      counters.found[m] += r.detections.detections[m].found;
+    }
+    counters.second_found += found > 0;
+    counters.latency_ms.push_back(r.latency_ms);
+    counters.second_latency_ms.push_back(r.latency_ms);
+  });
+
+  context.Print("live: " + source->description() + "\n");
+  size_t received = 0, skipped_total = 0;
+  bool interrupted = false;
+  const auto start = Clock::now();
+  auto last_status = start;
+  size_t last_dropped = 0;
+  try {
+    StreamFrame frame;
+    size_t skipped = 0;
+    for (;;) {
+      CheckCancelled(progress);
+      const bool more = source->Next(&frame, &skipped);
+      skipped_total += skipped;
+      if (!more) break;
+      ++received;
+      stream.Push(std::move(frame), /*wait=*/!source->clocked());
+      const auto now = Clock::now();
+      if (status && now - last_status >= std::chrono::seconds(1)) {
+        const double span_s = std::chrono::duration<double>(now - last_status).count();
+        const StreamStats st = stream.stats();
+        const size_t dropped = st.dropped + skipped_total;
+        std::lock_guard<std::mutex> lock(counters.mutex);
+        char buf[256];
+        std::snprintf(buf, sizeof(buf),
+                      "live: %.1f fps, latency %.0f ms (median), dropped %zu (%zu in total), "
+                      "found in %.0f %% of frames",
+                      counters.second_results / span_s, MedianOf(counters.second_latency_ms),
+                      dropped - last_dropped, dropped,
+                      counters.second_results
+                          ? 100.0 * counters.second_found / counters.second_results
+                          : 0.0);
+        std::cerr << buf << "\n";
+        last_dropped = dropped;
+        counters.second_results = counters.second_found = 0;
+        counters.second_latency_ms.clear();
+        last_status = now;
+      }
+    }
+    stream.Finish();
+  } catch (const CancelledError&) {
+    interrupted = true;  // Ctrl-C: the normal end of a live run.
+    stream.Stop();
+  } catch (...) {
+    stream.Stop();
+    sink.Commit();
+    if (!s.output.empty()) context.kept_output = "the lines decided so far in " + s.output;
+    throw;
+  }
+  sink.Commit();
+  const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  const StreamStats st = stream.stats();
+  const size_t dropped = st.dropped + skipped_total;
+  std::ostringstream text;
+  text << "\n"
+       << (interrupted ? "stopped (Ctrl-C): " : "") << received + skipped_total
+       << " frames from the source, " << st.processed << " processed, " << dropped << " dropped ("
+       << skipped_total << " by the source, " << st.dropped << " waiting for the detector); "
+       << (wall_s > 0 ? st.processed / wall_s : 0) << " fps, median latency "
+       << MedianOf(counters.latency_ms) << " ms\n";
+  nlohmann::json summary = {{"live", s.live},
+                            {"source", source->description()},
+                            {"interrupted", interrupted},
+                            {"frames", received + skipped_total},
+                            {"frames_processed", st.processed},
+                            {"dropped", dropped},
+                            {"dropped_by_source", skipped_total},
+                            {"dropped_waiting", st.dropped},
+                            {"fps", wall_s > 0 ? st.processed / wall_s : 0},
+                            {"median_latency_ms", MedianOf(counters.latency_ms)},
+                            {"bad_frames", counters.bad},
+                            {"models", nlohmann::json::array()}};
+  for (size_t m = 0; m < models.size(); ++m) {
+    text << "  " << models[m].name << " (" << s.inputs[m] << "): found in " << counters.found[m]
+         << " / " << st.processed << " frames\n";
+    summary["models"].push_back(
+        {{"name", models[m].name}, {"file", s.inputs[m]}, {"found_frames", counters.found[m]}});
+  }
+  if (!s.output.empty()) text << "wrote " << s.output << "\n";
+  context.Print(text.str());
+  context.EmitJson(summary);
+  if (counters.bad > 0) {
+    throw Error(std::to_string(counters.bad) + " of " + std::to_string(st.processed) +
+                " frames could not be processed (their lines carry the error), first: " +
+                counters.first_bad);
+  }
+  return 0;
+}
+
 int RunDetect(DetectState& s, CommandContext& context) {
   if (s.cli->wrote_config()) return 0;
   if (s.no_window) s.detector.moving_window = false;
+  if (!s.live.empty()) return RunDetectLive(s, context);
   const std::string capture_path = s.inputs.back();
   const std::vector<std::string> model_files(s.inputs.begin(), s.inputs.end() - 1);
   std::vector<Model> models;
@@ -301,9 +498,10 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
       "detect",
       "Find modelled objects in a stereo capture: pose per frame and model, grasps in the camera "
       "and arm frames (JSON lines)");
-  cmd->add_option("MODEL...CAPTURE", state->inputs, "One or more models (.agm), then the capture")
+  cmd->add_option("MODEL...CAPTURE", state->inputs,
+                  "One or more models (.agm), then the capture (with --live: models only)")
       ->required()
-      ->expected(2, -1)
+      ->expected(1, -1)
       ->type_name("PATH");
   cmd->add_option("-o,--output", state->output,
                   "Write the JSON lines to FILE.jsonl (default: print them on stdout)");
@@ -316,6 +514,19 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
   cmd->add_flag("--stop-on-bad-frame", state->stop_on_bad_frame,
                 "Stop at the first frame that cannot be read (default: report it as a result line "
                 "with its error and go on; the exit code is 1 either way)");
+  cmd->add_option("--live", state->live,
+                  "Detect in a live stream: a capture or video played back in real time, a "
+                  "side-by-side stereo camera (/dev/videoN), gst:PIPELINE or a stream URL; "
+                  "Ctrl-C stops");
+  cmd->add_option("--live-rate", state->live_rate,
+                  "--live playback of a recording: frames per second on their own clock (0 = as "
+                  "fast as the detector goes, none dropped)");
+  cmd->add_option("--live-calibration", state->live_calibration,
+                  "--live camera or stream: its calibration (ZED SN*.conf or calibration.yaml)");
+  cmd->add_option("--live-size", state->live_size,
+                  "--live camera or stream: one camera's image size (default 1280x720)");
+  cmd->add_option("--live-queue", state->live_queue,
+                  "--live: frames that may wait for the detector (the oldest is dropped)");
   state->capture.Register(&state->registry);
   state->detector.Register(&state->registry);
   state->stereo.Register(&state->registry);

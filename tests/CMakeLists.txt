@@ -7,6 +7,7 @@ aerograsp_add_script_test(NAME output_guard_cli_test SCRIPT tests/output_guard_c
 aerograsp_add_script_test(NAME options_cli_test SCRIPT tests/options_cli_test.sh COST 10)
 aerograsp_add_script_test(NAME bad_input_cli_test SCRIPT tests/bad_input_cli_test.sh COST 24)
 aerograsp_add_script_test(NAME ros2_bag_cli_test SCRIPT tests/ros2_bag_cli_test.sh COST 31)
+aerograsp_add_script_test(NAME live_cli_test SCRIPT tests/live_cli_test.sh COST 25)
 
 # The drone runtime as an installed package: install, build samples/runtime_consumer against it,
 # run it on a small rendered capture.
