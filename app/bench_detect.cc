@@ -2,9 +2,13 @@
 // detector, whole frame and with the moving window, against the floor (feature extraction alone in
 // both full images), as a Markdown table.
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <ctime>
 #include <iomanip>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -17,6 +21,7 @@
 #include "io/progress.h"
 #include "modeling/runtime/detector.h"
 #include "modeling/runtime/stereo_features.h"
+#include "modeling/runtime/stream_detector.h"
 
 namespace aerograsp {
 namespace {
@@ -25,6 +30,7 @@ struct BenchDetectState {
   std::vector<std::string> inputs;
   int frames = 0;
   int repeats = 1;
+  bool live = false;
   CaptureOptions capture;
   DetectorOptions detector;
   StereoMatchOptions stereo;
@@ -45,6 +51,110 @@ struct Row {
   double rectify = 0, features = 0, stereo = 0, matching = 0, pnp = 0, total = 0, cpu = 0;
   int found = 0, frames = 0;
 };
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// `--live`: today's one-frame loop against the streaming detector (StreamDetector), in the same
+// run: throughput with every frame processed (the stream pushed as fast as it takes frames), and
+// the capture-to-result latency of a live source at the one-frame loop's own rate (queue of one,
+// the frames it cannot take dropped).
+void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
+               const StereoCalibration& calibration, const std::vector<StereoFrame>& frames,
+               double floor_ms, std::ostringstream* t, nlohmann::json* json) {
+  using Clock = std::chrono::steady_clock;
+  const size_t n = frames.size() * s.repeats;
+  auto frame_of = [&](size_t k) {
+    StreamFrame f;
+    const StereoFrame& sf = frames[k % frames.size()];
+    f.name = sf.name;
+    f.left = sf.left;
+    f.right = sf.right;
+    f.timestamp_s = k / 30.0;
+    return f;
+  };
+  *t << "\n| mode | one-frame loop ms | fps | streaming ms | fps | speed-up | streaming / floor | "
+        "found (loop / stream) | one-frame loop latency ms | streaming latency ms, median | "
+        "latency / one-frame time | dropped |\n";
+  *t << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  (*json)["live"] = nlohmann::json::array();
+  for (bool window : {false, true}) {
+    DetectorOptions o = s.detector;
+    o.moving_window = window;
+    // The one-frame loop: its time per frame is also its latency (a frame taken when it is done).
+    Detector loop_detector(models, calibration, o, s.stereo);
+    int loop_found = 0;
+    const auto loop_start = Clock::now();
+    for (size_t k = 0; k < n; ++k) {
+      const StreamFrame f = frame_of(k);
+      for (const Detection& d :
+           loop_detector.Process(f.name, f.left, f.right, f.timestamp_s).detections) {
+        loop_found += d.found;
+      }
+    }
+    const double loop_ms =
+        std::chrono::duration<double, std::milli>(Clock::now() - loop_start).count() / n;
+    // Streaming, every frame processed.
+    std::atomic<int> stream_found{0};
+    StreamOptions so;
+    so.queue_capacity = 2;
+    double stream_ms = 0;
+    {
+      StreamDetector stream(std::make_unique<Detector>(models, calibration, o, s.stereo), so,
+                            [&](StreamResult&& r) {
+                              for (const Detection& d : r.detections.detections) {
+                                stream_found += d.found;
+                              }
+                            });
+      const auto start = Clock::now();
+      for (size_t k = 0; k < n; ++k) stream.Push(frame_of(k), /*wait=*/true);
+      stream.Finish();
+      stream_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count() / n;
+    }
+    // A live source at the one-frame loop's rate: latency and drops.
+    std::mutex mutex;
+    std::vector<double> latency;
+    StreamOptions live;
+    live.queue_capacity = 1;
+    StreamStats stats;
+    {
+      StreamDetector stream(std::make_unique<Detector>(models, calibration, o, s.stereo), live,
+                            [&](StreamResult&& r) {
+                              std::lock_guard<std::mutex> lock(mutex);
+                              latency.push_back(r.latency_ms);
+                            });
+      auto next = Clock::now();
+      const auto period = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double, std::milli>(loop_ms));
+      for (size_t k = 0; k < n; ++k) {
+        std::this_thread::sleep_until(next);
+        stream.Push(frame_of(k));
+        next += period;
+      }
+      stream.Finish();
+      stats = stream.stats();
+    }
+    const double median_latency = Median(latency);
+    const std::string mode = window ? "moving window" : "full frame";
+    *t << "| " << mode << " | " << loop_ms << " | " << 1000.0 / loop_ms << " | " << stream_ms
+       << " | " << 1000.0 / stream_ms << " | " << std::setprecision(2) << loop_ms / stream_ms
+       << " | " << stream_ms / floor_ms << std::setprecision(1) << " | " << loop_found << " / "
+       << stream_found.load() << " | " << loop_ms << " | " << median_latency << " | "
+       << std::setprecision(2) << median_latency / loop_ms << std::setprecision(1) << " | "
+       << stats.dropped << " / " << stats.pushed << " |\n";
+    (*json)["live"].push_back({{"mode", mode},
+                               {"loop_ms", loop_ms},
+                               {"stream_ms", stream_ms},
+                               {"loop_found", loop_found},
+                               {"stream_found", stream_found.load()},
+                               {"median_latency_ms", median_latency},
+                               {"dropped", stats.dropped},
+                               {"pushed", stats.pushed}});
+  }
+}
 
 int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   s.cli->Apply();
@@ -186,6 +296,7 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
                             {"cpu_ms", r.cpu},
                             {"found", r.found}});
   }
+  if (s.live) LiveTable(s, models, capture->calibration(), frames, floor_ms, &t, &json);
   context.Print(t.str());
   context.EmitJson(json);
   return 0;
@@ -205,6 +316,9 @@ void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--repeats", state->repeats, "Passes over the frames")
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--live", state->live,
+                "Also the streaming detector against the one-frame loop: throughput, and the "
+                "latency of a live source at the loop's rate");
   state->capture.Register(&state->registry);
   state->detector.Register(&state->registry);
   state->stereo.Register(&state->registry);
