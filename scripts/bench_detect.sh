@@ -7,7 +7,10 @@
 # `approach` capture (the drone closing in from 1.0 to 0.3 m) at the same size, and time the
 # detector over it. Captures and models are kept in WORKDIR and reused by later runs.
 #
-# Usage: scripts/bench_detect.sh [WORKDIR]   (env: AEROGRASP_BIN, REPEATS)
+# With LIVE=1: the issue's three live cases (ORB 640x480, ORB 1280x720, FAST+SIFT 1280x720) with
+# `bench detect --live`, the streaming detector against the one-frame loop in the same run.
+#
+# Usage: scripts/bench_detect.sh [WORKDIR]   (env: AEROGRASP_BIN, REPEATS, LIVE)
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BIN="${AEROGRASP_BIN:-$ROOT/build/bin/aerograsp}"
@@ -40,6 +43,12 @@ run_case() {
 }
 
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
+if [[ -n "${LIVE:-}" ]]; then
+  run_case orb-640x480 640x480 orb+orb 640x480 --live
+  run_case orb-1280x720 1280x720 orb+orb 1280x720 --live
+  run_case fast-sift-1280x720 1280x720 fast+sift 1280x720 --live
+  exit 0
+fi
 run_case orb-640x480 640x480 orb+orb
 run_case orb-1280x720 1280x720 orb+orb
 # FAST is single-scale: at 640x480 the orbit holds too few FAST corners on the box for tracks of
