@@ -93,6 +93,7 @@ struct DetectState {
   std::string live_calibration;
   std::string live_size = "1280x720";
   int live_queue = 1;
+  bool live_filter = false;
   CaptureOptions capture;
   DetectorOptions detector;
   StereoMatchOptions stereo;
@@ -226,6 +227,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
   counters.found.assign(models.size(), 0);
   StreamOptions so;
   so.queue_capacity = s.live_queue;
+  so.filter_pose = s.live_filter;
   StreamDetector stream(std::move(detector), so, [&](StreamResult&& r) {
     if (!r.error.empty()) {
       nlohmann::json line = BadFrameLine(r.name, r.error);
@@ -244,6 +246,21 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
       line["timestamp_s"] = r.timestamp_s;
       line["latency_ms"] = r.latency_ms;
       line["dropped_before"] = r.dropped_before;
+      if (m < r.filtered.size()) {
+        const FilteredDetection& f = r.filtered[m];
+        nlohmann::json filtered = nullptr;
+        if (f.valid) {
+          filtered = {{"T_camera_object", MatrixToJson(f.camera_from_object)},
+                      {"updates", f.updates},
+                      {"grasps", nlohmann::json::array()}};
+          for (size_t g = 0; g < f.camera_from_grasp.size(); ++g) {
+            filtered["grasps"].push_back({{"name", d.grasps[g].name},
+                                          {"T_camera_grasp", MatrixToJson(f.camera_from_grasp[g])},
+                                          {"T_arm_grasp", MatrixToJson(f.arm_from_grasp[g])}});
+          }
+        }
+        line["filtered"] = filtered;
+      }
       sink.Write(line);
     }
     std::lock_guard<std::mutex> lock(counters.mutex);
@@ -527,6 +544,9 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
                   "--live camera or stream: one camera's image size (default 1280x720)");
   cmd->add_option("--live-queue", state->live_queue,
                   "--live: frames that may wait for the detector (the oldest is dropped)");
+  cmd->add_flag("--live-filter", state->live_filter,
+                "--live: also a constant-velocity filtered pose per line (\"filtered\", beside "
+                "the raw pose; restarted when the object is lost)");
   state->capture.Register(&state->registry);
   state->detector.Register(&state->registry);
   state->stereo.Register(&state->registry);

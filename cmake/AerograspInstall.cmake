@@ -37,6 +37,7 @@ install(FILES modeling/features/features.h
 install(FILES
     modeling/runtime/annotate.h modeling/runtime/arm.h modeling/runtime/detector.h
     modeling/runtime/stereo_features.h modeling/runtime/stream_detector.h
+    modeling/runtime/pose_filter.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/runtime COMPONENT runtime)
 
 install(EXPORT aerograspTargets

@@ -34,6 +34,20 @@ s = json.load(open(sys.argv[3]))
 assert s["dropped"] == 0 and s["frames_processed"] == len(a), s
 EOF
 
+# --live-filter: a filtered pose beside the raw one on every line where the object was found.
+expect_rc 0 "$BIN" -q detect "$M" --live "$CAP" --live-rate 0 --live-filter -o "$TMP/filter.jsonl"
+python3 - "$TMP/filter.jsonl" <<'EOF' || fail "--live-filter lines are wrong"
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+assert lines and all("filtered" in l for l in lines)
+for l in lines:
+    assert (l["filtered"] is not None) == l["found"], l["frame"]
+    if l["found"]:
+        f = l["filtered"]
+        assert len(f["T_camera_object"]) == 4 and len(f["grasps"]) == len(l["grasps"]), l["frame"]
+        assert abs(f["T_camera_object"][2][3] - l["T_camera_object"][2][3]) < 0.05, l["frame"]
+EOF
+
 # Real time at 60 fps: frames that come while the detector is busy are dropped, and counted.
 expect_rc 0 "$BIN" --json detect "$M" --live "$CAP" --live-rate 60 -o "$TMP/live60.jsonl"
 python3 - "$TMP/live60.jsonl" "$TMP/out" "$FRAMES" <<'EOF' || fail "--live-rate 60 lost frames: $(cat "$TMP/out")"

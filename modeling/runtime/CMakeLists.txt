@@ -5,6 +5,7 @@ aerograsp_add_library(NAME aerograsp_runtime
     arm.cc
     detector.cc
     stream_detector.cc
+    pose_filter.cc
     annotate.cc
   PUBLIC_LINK aerograsp_features
 )
@@ -27,6 +28,7 @@ if(AEROGRASP_BUILD_TESTS)
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endif()
 
+aerograsp_add_test(NAME runtime_pose_filter_test SRCS pose_filter_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_stream_detector_test
   SRCS stream_detector_test.cc test_model_fixture.cc
   LINK aerograsp_runtime aerograsp_synth

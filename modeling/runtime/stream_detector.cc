@@ -39,6 +39,10 @@ StreamDetector::StreamDetector(std::unique_ptr<Detector> detector, const StreamO
   if (!detector_) throw Error("stream detector: no detector given");
   std::string error;
   if (!options_.Check(&error)) throw Error(error);
+  if (options_.filter_pose) {
+    if (!options_.pose_filter.Check(&error)) throw Error(error);
+    filters_.assign(detector_->models().size(), PoseFilter(options_.pose_filter));
+  }
   next_whole_frame_ = detector_->NextSearchIsWholeFrame();
   if (options_.overlap) {
     prepare_thread_ = std::thread([this] { PrepareLoop(); });
@@ -121,9 +125,9 @@ bool StreamDetector::PopInputJustInTime(Queued* out) {
     if (!options_.just_in_time || !detect_busy_ || stage2_ms_ <= 0) break;
     // Start so that the frame is ready when stage 2 is expected to finish (with some slack).
     const auto ready_at =
-        detect_started_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double, std::milli>(
-                                  stage2_ms_ - 1.25 * stage1_ms_ - 1.0));
+        detect_started_ +
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double, std::milli>(stage2_ms_ - 1.25 * stage1_ms_ - 1.0));
     if (std::chrono::steady_clock::now() >= ready_at) break;
     // A newer frame, the end of stage 2 or a stop wake this up early; then look again.
     prepared_changed_.wait_until(lock, ready_at);
@@ -205,6 +209,11 @@ void StreamDetector::Detect(Prepared&& p) {
       r.detections = detector_->ProcessRectified(r.name, p.left_rect, p.right_rect, r.timestamp_s,
                                                  p.have_features ? &p.features : nullptr);
       r.detections.rectify_ms = p.prepare_ms;
+      for (size_t m = 0; m < filters_.size(); ++m) {
+        const Detection& d = r.detections.detections.at(m);
+        filters_[m].Update(r.timestamp_s, d);
+        r.filtered.push_back(Filtered(filters_[m], d));
+      }
     } catch (const std::exception& e) {
       r.error = WhatOf(e);
       r.features_ahead = false;

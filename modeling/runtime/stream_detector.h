@@ -44,6 +44,7 @@
 #include <opencv2/core.hpp>
 
 #include "modeling/runtime/detector.h"
+#include "modeling/runtime/pose_filter.h"
 
 namespace aerograsp {
 
@@ -62,6 +63,10 @@ struct StreamOptions {
   // prepared early would wait for stage 2 and be older by up to a frame time when searched. The
   // throughput stays (stage 2 does not wait, up to the estimate's error); off = at once.
   bool just_in_time = true;
+  // A constant-velocity pose filter per model (modeling/runtime/pose_filter.h): each result
+  // then carries the filtered poses beside the raw ones (StreamResult::filtered).
+  bool filter_pose = false;
+  PoseFilterOptions pose_filter;
   // Results kept for Pop when no callback is given; the oldest is dropped when full (counted in
   // StreamStats::results_dropped). At least 1.
   int result_capacity = 64;
@@ -84,11 +89,13 @@ struct StreamResult {
   std::string name;
   double timestamp_s = 0;
   FrameDetections detections;  // Empty `detections` when `error` is set.
+  // With StreamOptions::filter_pose: per model, the filtered pose (invalid when not found).
+  std::vector<FilteredDetection> filtered;
   // Why the frame could not be processed (e.g. a wrong image size); "" = processed.
   std::string error;
-  double latency_ms = 0;      // Capture to result.
-  double queue_wait_ms = 0;   // Of which waiting before stage 1 started.
-  double prepare_ms = 0;      // Stage 1: rectification (+ whole-frame features when ahead).
+  double latency_ms = 0;        // Capture to result.
+  double queue_wait_ms = 0;     // Of which waiting before stage 1 started.
+  double prepare_ms = 0;        // Stage 1: rectification (+ whole-frame features when ahead).
   bool features_ahead = false;  // Stage 2 used features stage 1 computed.
   uint64_t dropped_before = 0;  // Frames dropped between the previous result and this one.
 };
@@ -98,7 +105,7 @@ struct StreamStats {
   uint64_t dropped = 0;    // Dropped from the input queue (never processed).
   uint64_t processed = 0;  // Results produced (with or without an error).
   uint64_t results_dropped = 0;
-  size_t max_queued = 0;   // Most frames ever waiting in the input queue (<= queue_capacity).
+  size_t max_queued = 0;  // Most frames ever waiting in the input queue (<= queue_capacity).
 };
 
 class StreamDetector {
@@ -158,11 +165,12 @@ class StreamDetector {
 
   std::unique_ptr<Detector> detector_;
   const StreamOptions options_;
+  std::vector<PoseFilter> filters_;  // One per model (filter_pose); the detect thread's.
   Callback callback_;
 
   mutable std::mutex mutex_;
-  std::condition_variable input_changed_;     // Input queue: frame added or end.
-  std::condition_variable input_space_;       // Input queue: room for Push(wait).
+  std::condition_variable input_changed_;  // Input queue: frame added or end.
+  std::condition_variable input_space_;    // Input queue: room for Push(wait).
   // The prepared slot filled or emptied, stage 2 done with a frame, a frame pushed, or end.
   std::condition_variable prepared_changed_;
   std::condition_variable results_changed_;
