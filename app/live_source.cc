@@ -95,9 +95,8 @@ class VideoIoSource : public LiveSource {
                   "calibration.yaml)");
     }
     const std::string ext = fs::path(options.calibration).extension().string();
-    calibration_ = ext == ".conf"
-                       ? ReadZedConf(options.calibration, options.width, options.height)
-                       : ReadCalibrationYaml(options.calibration);
+    calibration_ = ext == ".conf" ? ReadZedConf(options.calibration, options.width, options.height)
+                                  : ReadCalibrationYaml(options.calibration);
     if (api == cv::CAP_GSTREAMER && !cv::videoio_registry::hasBackend(cv::CAP_GSTREAMER)) {
       throw Error(what + ": this OpenCV has no GStreamer backend (see cv::getBuildInformation())");
     }
@@ -151,8 +150,7 @@ std::unique_ptr<LiveSource> LiveSource::Open(const std::string& source,
   if (!(options.rate_hz >= 0)) throw Error("--live-rate must be >= 0 frames per second");
   if (StartsWith(source, "v4l2:") || StartsWith(source, "/dev/video")) {
     const std::string device = StartsWith(source, "v4l2:") ? source.substr(5) : source;
-    return std::make_unique<VideoIoSource>("V4L2 device " + device, device, cv::CAP_V4L2,
-                                           options);
+    return std::make_unique<VideoIoSource>("V4L2 device " + device, device, cv::CAP_V4L2, options);
   }
   if (StartsWith(source, "gst:") || source.find(" ! ") != std::string::npos) {
     const std::string pipeline = StartsWith(source, "gst:") ? source.substr(4) : source;
@@ -165,7 +163,8 @@ std::unique_ptr<LiveSource> LiveSource::Open(const std::string& source,
     }
   }
   if (!fs::exists(source)) {
-    throw Error(source + ": no such capture or video (a live SOURCE is a capture folder, a video, " +
+    throw Error(source +
+                ": no such capture or video (a live SOURCE is a capture folder, a video, " +
                 "/dev/videoN, gst:PIPELINE or a stream URL)");
   }
   return std::make_unique<PlaybackSource>(source, options);

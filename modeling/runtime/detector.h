@@ -42,7 +42,8 @@
 //      them, it must stay within `left_only_max_influence_deg`). The left and right ones run at
 //      once on two cores; a found pose replaces a weak detection only with more inliers,
 ////   9. after a detection the next search window is the projected model bounding box plus a
-//      margin that grows with the image motion (optionally shifted by the predicted motion), and
+//      margin that grows with the image motion (optionally shifted by the predicted motion: the
+//      image velocity times the time since the detection, Process with timestamps), and
 //      the right image is searched over the object's depth range only; a pose whose object
 //      reaches out of that range is searched again in the whole frame. When the object is lost
 //      the window widens back to the whole frame.

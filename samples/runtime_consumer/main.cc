@@ -62,8 +62,10 @@ int main(int argc, char** argv) {
     std::printf("stream: found in %d of %zu frames, median latency %.1f ms\n", stream_found,
                 latency_ms.size(), latency_ms.empty() ? 0.0 : latency_ms[latency_ms.size() / 2]);
     if (stream_found != found) {
-      std::fprintf(stderr, "error: the streaming detector found the object in %d frames, the "
-                           "one-frame loop in %d\n", stream_found, found);
+      std::fprintf(stderr,
+                   "error: the streaming detector found the object in %d frames, the "
+                   "one-frame loop in %d\n",
+                   stream_found, found);
       return 1;
     }
     return found > 0 ? 0 : 1;
