@@ -61,7 +61,8 @@ double Median(std::vector<double> v) {
 // `--live`: today's one-frame loop against the streaming detector (StreamDetector), in the same
 // run: throughput with every frame processed (the stream pushed as fast as it takes frames), and
 // the capture-to-result latency of a live source at the one-frame loop's own rate (queue of one,
-// the frames it cannot take dropped).
+// the frames it cannot take dropped) against the loop's median time per frame (its latency when a
+// frame is taken the moment the loop is free).
 void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
                const StereoCalibration& calibration, const std::vector<StereoFrame>& frames,
                double floor_ms, std::ostringstream* t, nlohmann::json* json) {
@@ -77,7 +78,8 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
     return f;
   };
   *t << "\n| mode | one-frame loop ms | fps | streaming ms | fps | speed-up | streaming / floor | "
-        "found (loop / stream) | one-frame loop latency ms | streaming latency ms, median | "
+        "found (loop / stream) | one-frame loop latency ms, median | streaming latency ms, median "
+        "| "
         "latency / one-frame time | dropped |\n";
   *t << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   (*json)["live"] = nlohmann::json::array();
@@ -87,14 +89,19 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
     // The one-frame loop: its time per frame is also its latency (a frame taken when it is done).
     Detector loop_detector(models, calibration, o, s.stereo);
     int loop_found = 0;
+    std::vector<double> loop_frame_ms;
     const auto loop_start = Clock::now();
     for (size_t k = 0; k < n; ++k) {
       const StreamFrame f = frame_of(k);
+      const auto frame_start = Clock::now();
       for (const Detection& d :
            loop_detector.Process(f.name, f.left, f.right, f.timestamp_s).detections) {
         loop_found += d.found;
       }
+      loop_frame_ms.push_back(
+          std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count());
     }
+    const double loop_latency = Median(loop_frame_ms);
     const double loop_ms =
         std::chrono::duration<double, std::milli>(Clock::now() - loop_start).count() / n;
     // Streaming, every frame processed.
@@ -142,8 +149,8 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
     *t << "| " << mode << " | " << loop_ms << " | " << 1000.0 / loop_ms << " | " << stream_ms
        << " | " << 1000.0 / stream_ms << " | " << std::setprecision(2) << loop_ms / stream_ms
        << " | " << stream_ms / floor_ms << std::setprecision(1) << " | " << loop_found << " / "
-       << stream_found.load() << " | " << loop_ms << " | " << median_latency << " | "
-       << std::setprecision(2) << median_latency / loop_ms << std::setprecision(1) << " | "
+       << stream_found.load() << " | " << loop_latency << " | " << median_latency << " | "
+       << std::setprecision(2) << median_latency / loop_latency << std::setprecision(1) << " | "
        << stats.dropped << " / " << stats.pushed << " |\n";
     (*json)["live"].push_back({{"mode", mode},
                                {"loop_ms", loop_ms},
@@ -151,6 +158,7 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
                                {"loop_found", loop_found},
                                {"stream_found", stream_found.load()},
                                {"median_latency_ms", median_latency},
+                               {"loop_median_latency_ms", loop_latency},
                                {"dropped", stats.dropped},
                                {"pushed", stats.pushed}});
   }
