@@ -25,7 +25,7 @@
 namespace aerograsp {
 
 struct PoseFilterOptions {
-  double acceleration_m_s2 = 0.5;  // Process noise: 1-sigma translational acceleration.
+  double acceleration_m_s2 = 0.5;            // Process noise: 1-sigma translational acceleration.
   double angular_acceleration_rad_s2 = 1.0;  // Process noise: 1-sigma angular acceleration.
   double min_translation_std_m = 0.001;      // Floor of a measurement's position noise.
   double min_rotation_std_deg = 0.2;         // Floor of a measurement's rotation noise.

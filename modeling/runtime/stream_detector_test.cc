@@ -139,8 +139,8 @@ TEST(StreamDetector, SameDetectionsAsTheOneFrameLoop) {
       }
       StreamResult extra;
       EXPECT_FALSE(stream.TryPop(&extra));
-      std::printf("window %d overlap %d: found %d of %zu, features ahead in %d\n", window,
-                  overlap, found, n - 1, ahead);
+      std::printf("window %d overlap %d: found %d of %zu, features ahead in %d\n", window, overlap,
+                  found, n - 1, ahead);
       EXPECT_GE(found, static_cast<int>(n) - 4);
       // Without the window every search is the whole frame, so stage 1's features serve every
       // frame but the first (decided before any frame) and the one after the bad frame.
