@@ -4,6 +4,8 @@ aerograsp_add_library(NAME aerograsp_runtime
     stereo_features.cc
     arm.cc
     detector.cc
+    stream_detector.cc
+    pose_filter.cc
     annotate.cc
     ros_json.cc
   PUBLIC_LINK aerograsp_features
@@ -27,6 +29,12 @@ if(AEROGRASP_BUILD_TESTS)
   set_target_properties(runtime_write_truth_model PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endif()
+
+aerograsp_add_test(NAME runtime_pose_filter_test SRCS pose_filter_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_stream_detector_test
+  SRCS stream_detector_test.cc test_model_fixture.cc
+  LINK aerograsp_runtime aerograsp_synth
+  TIMEOUT 300 COST 60)
 
 # EuRoC: a model built with the modeling pipeline (only this test links it), detection on the other
 # frames.
