@@ -243,9 +243,9 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
       found += d.found;
       nlohmann::json line = DetectionToJson(d, r.name);
       line["model_file"] = s.inputs[m];
-      line["ros"] = DetectionToRosJson(d, models[m].grasps,
-                                       static_cast<int64_t>(std::llround(r.timestamp_s * 1e9)),
-                                       ros_frame_id);
+      line["ros"] =
+          DetectionToRosJson(d, models[m].grasps,
+                             static_cast<int64_t>(std::llround(r.timestamp_s * 1e9)), ros_frame_id);
       line["time_ms"]["rectify"] = r.detections.rectify_ms;
       line["time_ms"]["frame"] = r.detections.total_ms;
       line["timestamp_s"] = r.timestamp_s;
