@@ -16,6 +16,7 @@
 #include "app/studio/qt_progress.h"
 #include "app/studio/studio_common.h"
 #include "app/studio/studio_window.h"
+#include "app/studio/verify_panel.h"
 #include "io/error.h"
 
 namespace aerograsp {
@@ -93,6 +94,11 @@ BuildPanel::BuildPanel(StudioWindow* window, QWidget* parent) : QWidget(parent),
   connect(stages_bar, &QScrollBar::rangeChanged, stages_bar,
           [stages_bar](int, int max) { stages_bar->setValue(max); });
   layout->addWidget(stages_scroll);
+  view_plot_ = new FramePlot(this);
+  view_plot_->setObjectName("view_plot");
+  view_plot_->setFixedHeight(170);
+  view_plot_->setToolTip("The open model's views: mean reprojection error and observations");
+  layout->addWidget(view_plot_);
   log_ = new QPlainTextEdit(this);
   log_->setReadOnly(true);
   log_->setFont(QFont("monospace", 8));
@@ -107,6 +113,16 @@ BuildPanel::~BuildPanel() {
 }
 
 void BuildPanel::AppendLog(const QString& text) { log_->appendPlainText(text); }
+
+void BuildPanel::ShowViews(const Model& model) {
+  FramePlot::Series error{"reprojection px", QColor(255, 150, 40), {}, false};
+  FramePlot::Series observations{"observations", QColor(120, 170, 255), {}, true};
+  for (const ModelingView& v : model.views) {
+    error.values.push_back(v.mean_reprojection_error_px);
+    observations.values.push_back(v.num_observations);
+  }
+  view_plot_->SetData({error, observations}, "error, px", "observations");
+}
 
 const BuildOptions& BuildPanel::ApplyForm() {
   std::string error;

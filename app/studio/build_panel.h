@@ -1,8 +1,9 @@
 // The Build tab: the form of every `aerograsp build` option (BuildOptions::Register through
 // options_form.h) under the Build / Cancel / Load options / Save options buttons, a progress bar
 // per stage in an area of fixed height (room for seven stages, then it scrolls: nothing moves
-// while a build runs; a cancelled or failed stage says so) and the studio's log, where a build
-// ends with its summary in words (app/build_summary.h).
+// while a build runs; a cancelled or failed stage says so), a plot of the open model's views
+// (mean reprojection error in px and observations, per frame: ShowViews) and the studio's log,
+// where a build ends with its summary in words (app/build_summary.h).
 //
 // A build runs BuildModel in a worker thread on the open capture; Cancel calls
 // Progress::RequestCancel. Its progress object lives for one build only, so no signal of an old
@@ -16,6 +17,7 @@
 #include <QString>
 #include <QWidget>
 
+#include "io/model.h"
 #include "io/options.h"
 #include "modeling/build.h"
 
@@ -26,6 +28,7 @@ class QVBoxLayout;
 
 namespace aerograsp {
 
+class FramePlot;
 class OptionsForm;
 class QtProgress;
 class StudioWindow;
@@ -51,6 +54,10 @@ class BuildPanel : public QWidget {
   QProgressBar* stage_bar() const;  // The running or last stage's bar.
   QPlainTextEdit* log() const { return log_; }
   void AppendLog(const QString& text);
+  // Plots `model`'s views in their order: mean reprojection error (px, left axis) and
+  // observations (right axis). An empty model clears the plot.
+  void ShowViews(const Model& model);
+  FramePlot* view_plot() const { return view_plot_; }
 
  private:
   struct Worker;
@@ -63,6 +70,7 @@ class BuildPanel : public QWidget {
   QPushButton* build_button_ = nullptr;
   QPushButton* cancel_button_ = nullptr;
   QVBoxLayout* stage_layout_ = nullptr;
+  FramePlot* view_plot_ = nullptr;
   QPlainTextEdit* log_ = nullptr;
   std::unique_ptr<Worker> worker_;
   QtProgress* progress_ = nullptr;  // The running build's; deleted when it ends.

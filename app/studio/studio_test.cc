@@ -1550,6 +1550,27 @@ TEST(Studio, BuildButtonsStayPutAndTheLogReads) {
   EXPECT_TRUE(lines.last().startsWith("built ")) << lines.last().toStdString();
   EXPECT_NE(w.build_log()->toPlainText().indexOf("\nframes "), -1);
   EXPECT_NE(w.build_log()->toPlainText().indexOf("\ntime "), -1);
+  // The built model's views, frame by frame: its own numbers, drawn.
+  const FramePlot* plot = w.build_panel()->view_plot();
+  ASSERT_EQ(plot->series().size(), 2u);
+  ASSERT_EQ(plot->num_frames(), static_cast<int>(w.model().views.size()));
+  EXPECT_EQ(plot->num_frames(), 36);
+  for (size_t i = 0; i < w.model().views.size(); ++i) {
+    EXPECT_EQ(plot->series()[0].values[i], w.model().views[i].mean_reprojection_error_px);
+    EXPECT_EQ(plot->series()[1].values[i], w.model().views[i].num_observations);
+    EXPECT_GT(plot->series()[0].values[i], 0.05) << i;
+    EXPECT_LT(plot->series()[0].values[i], 2.0) << i;
+  }
+  // Drawn: the error line's orange is on screen.
+  const QImage drawn = const_cast<FramePlot*>(plot)->grab().toImage();
+  int orange = 0;
+  for (int y = 0; y < drawn.height(); ++y) {
+    for (int x = 0; x < drawn.width(); ++x) {
+      const QColor c = drawn.pixelColor(x, y);
+      orange += std::abs(c.red() - 255) < 20 && std::abs(c.green() - 150) < 20 && c.blue() < 80;
+    }
+  }
+  EXPECT_GT(orange, 100);
   Screenshot(&w, "studio_tab_build.png");
   w.tabs()->setCurrentIndex(2);
   QString suggest_error;

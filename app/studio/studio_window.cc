@@ -341,6 +341,7 @@ void StudioWindow::SetModelInternal(const Model& model, bool reset_view) {
   model_ = model;
   has_model_ = true;
   view_panel_->ShowModel(model_, reset_view);
+  build_panel_->ShowViews(model_);
   grasp_panel_->ModelReplaced();
   RenderView();
 }
