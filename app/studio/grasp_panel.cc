@@ -68,7 +68,7 @@ GraspPanel::GraspPanel(StudioWindow* window, QWidget* parent) : QWidget(parent),
       }
       QString error;
       Grasp turned = after;
-      turned.quality = -1;  // The score was for the axes before the drag.
+      turned.quality = Rescore(turned);  // The score was for the axes before the drag.
       if (!ReplaceGraspEdit(selected_, turned, &error)) {
         window_->Log("orient: " + error);
         GraspsChanged();
@@ -172,10 +172,18 @@ void GraspPanel::Orient(int mode) {
     }
     Grasp turned = MakeGrasp(g.name, g.position_in_object, a, c.normalized(), g.opening_width_m,
                              g.approach_distance_m);
-    turned.quality = -1;  // A suggestion's score held for its own axes only: not scored now.
+    turned.quality = Rescore(turned);  // A suggestion's score held for its own axes only.
     QString error;
     if (!ReplaceGraspEdit(selected_, turned, &error)) window_->Fail("Grasp edit", error);
   });
+}
+
+double GraspPanel::Rescore(const Grasp& grasp) {
+  QString ignored;
+  ApplySpinBoxes(&ignored);  // A bad value in a box leaves the option as it was.
+  if (window_->model().num_points() < 10) return -1;
+  const GraspScore score = ScoreGrasp(window_->model(), grasp, options_);
+  return score.total < 0 ? 0.0 : std::clamp(score.total, 0.0, 1.0);
 }
 
 bool GraspPanel::ApplySpinBoxes(QString* error) {
@@ -342,8 +350,8 @@ void GraspPanel::OnCellChanged(int row, int column) {
   if (ok && CatchInto(&error, [&] {
         g = MakeGrasp(name, position, approach, closing, opening, old.approach_distance_m);
       })) {
-    // A rename keeps the score; a moved, turned or resized grasp is not scored any more.
-    g.quality = column == kName ? old.quality : -1;
+    // A rename keeps the score; a moved, turned or resized grasp is scored again.
+    g.quality = column == kName ? old.quality : Rescore(g);
     // Not inside the table's own signal: the edit refills the table.
     QMetaObject::invokeMethod(
         this,

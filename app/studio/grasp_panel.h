@@ -80,6 +80,9 @@ class GraspPanel : public QWidget {
   bool CheckOpening(const Grasp& grasp, QString* error) const;
   // The spin boxes into options_ through the registry (its range checks); false with a message.
   bool ApplySpinBoxes(QString* error);
+  // `grasp`'s quality as the suggestions score it (ScoreGrasp with the tab's gripper and
+  // friction): 0 when it holds nothing, -1 (not scored) on a model of fewer than 10 points.
+  double Rescore(const Grasp& grasp);
 
   StudioWindow* window_;
   GraspSuggestOptions options_;

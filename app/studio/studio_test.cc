@@ -1388,7 +1388,8 @@ TEST(Studio, GraspEditsRespectTheGripperAndTheSuggestions) {
   ASSERT_EQ(w.model().grasps.size(), 1u);
   EXPECT_GE(w.model().grasps[0].quality, 0);
 
-  // Turned with the Grasps tab's button: its score was for the old axes.
+  // Turned with the Grasps tab's button: scored again for the new axes (ScoreGrasp): 15 deg off
+  // the faces' normals, inside the 21.8 deg friction cone, so it still holds, less well.
   // Selected as a user does: a click on its row.
   QTableWidget* table = w.grasp_table();
   QTest::mouseClick(table->viewport(), Qt::LeftButton, Qt::NoModifier,
@@ -1398,10 +1399,13 @@ TEST(Studio, GraspEditsRespectTheGripperAndTheSuggestions) {
   ASSERT_NE(turn, nullptr);
   QTest::mouseClick(turn, Qt::LeftButton);
   EXPECT_GT(AngleDeg(w.model().grasps[0].closing_in_object, accepted.closing_in_object), 14);
-  EXPECT_LT(w.model().grasps[0].quality, 0);
-  EXPECT_EQ(w.grasp_table()->item(0, 5)->text(), "-");
+  const double accepted_quality = accepted.quality;
+  EXPECT_GT(w.model().grasps[0].quality, 0.1);
+  EXPECT_LT(w.model().grasps[0].quality, accepted_quality - 0.05);
+  EXPECT_EQ(w.grasp_table()->item(0, 5)->text(),
+            QString::number(w.model().grasps[0].quality, 'f', 2));
   w.undo_stack()->undo();
-  EXPECT_GE(w.model().grasps[0].quality, 0);
+  EXPECT_NEAR(w.model().grasps[0].quality, accepted_quality, 1e-12);
   w.RenderView();
   Screenshot(&w, "studio_tab_grasps.png");
 }

@@ -273,6 +273,62 @@ std::vector<Eigen::Vector3d> EstimateNormals(const std::vector<Eigen::Vector3d>&
   return normals;
 }
 
+GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points, const Grasp& grasp,
+                      const GraspSuggestOptions& options) {
+  std::string error;
+  if (!options.Check(&error)) throw Error("grasp suggestion options: " + error);
+  GraspScore sc;
+  sc.total = -1;
+  if (points.size() < 10) return sc;
+  Eigen::Vector3d lo = points[0], hi = points[0];
+  for (const Eigen::Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  const double radius = std::max(0.5 * (hi - lo).norm(), 1e-6);
+  const std::vector<Eigen::Vector3d> normals =
+      EstimateNormals(points, options.normal_radius_m, options.min_normal_neighbors, centre);
+  const Eigen::Vector3d c = grasp.closing_in_object.normalized();
+  const Eigen::Vector3d a = grasp.approach_in_object.normalized();
+  const double half_opening = 0.5 * grasp.opening_width_m;
+  const double half_width = 0.5 * options.gripper.finger_width_m;
+  const double half_length = 0.5 * options.gripper.finger_length_m;
+  int side_a = -1, side_b = -1;  // Outermost contacts at -c and at +c.
+  double t_a = 0, t_b = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d d = points[i] - grasp.position_in_object;
+    const double t = d.dot(c), s = d.dot(a);
+    if (std::abs(s) > half_length || (d - t * c - s * a).norm() > half_width) continue;
+    if (std::abs(t) > half_opening || normals[i].squaredNorm() < 0.5) continue;
+    if (t < 0 && (side_a < 0 || t < t_a)) side_a = static_cast<int>(i), t_a = t;
+    if (t > 0 && (side_b < 0 || t > t_b)) side_b = static_cast<int>(i), t_b = t;
+  }
+  if (side_a < 0 || side_b < 0) return sc;
+  const double cone_deg = std::atan(options.friction) / kDeg;
+  const double cone = std::max(AngleDeg(c, -normals[side_a]), AngleDeg(-c, -normals[side_b]));
+  if (cone > cone_deg) return sc;
+  sc.friction = 1.0 - cone / cone_deg;
+  sc.width = std::clamp((options.gripper.max_opening_m - grasp.opening_width_m) /
+                            (0.25 * options.gripper.max_opening_m),
+                        0.0, 1.0);
+  sc.centre = std::max(0.0, 1.0 - (grasp.position_in_object - centre).norm() / radius);
+  sc.approach = 0.5 * (1.0 - a.z());
+  const double wsum = options.weight_friction + options.weight_width + options.weight_centre +
+                      options.weight_approach;
+  sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
+              options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
+             wsum;
+  return sc;
+}
+
+GraspScore ScoreGrasp(const Model& model, const Grasp& grasp, const GraspSuggestOptions& options) {
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(model.num_points());
+  for (const Eigen::Vector3f& p : model.points_in_object) points.push_back(p.cast<double>());
+  return ScoreGrasp(points, grasp, options);
+}
+
 GraspSuggestResult SuggestGrasps(const Model& model, const GraspSuggestOptions& options,
                                  Progress* progress, const Eigen::Matrix4d* camera_from_object,
                                  const ArmOptions& arm) {

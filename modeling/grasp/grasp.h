@@ -183,6 +183,17 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points_in_o
                                  const Eigen::Matrix4d* camera_from_object = nullptr,
                                  const ArmOptions& arm = ArmOptions());
 
+// The score of any grasp (one placed, moved or turned by hand) as SuggestGrasps scores its
+// candidates, on `points_in_object` with their normals (EstimateNormals with the options' radius).
+// The contacts are the outermost points on each side of the grasp position along its closing
+// axis that lie under a finger (within half the finger width of the closing line across it and
+// half the finger length along the approach) and inside the opening. `total` is -1 when the grasp
+// holds nothing: no point under one of the fingers, or a contact's normal outside the friction
+// cone around the closing axis. Collisions of the open fingers with the object are not checked. Throws Error when the options fail Check().
+GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points_in_object, const Grasp& grasp,
+                      const GraspSuggestOptions& options);
+GraspScore ScoreGrasp(const Model& model, const Grasp& grasp, const GraspSuggestOptions& options);
+
 // Inverse kinematics of the grasp position for the object seen at `camera_from_object`:
 // SolveArmIk(arm_from_camera * camera_from_object * position).
 ArmSolution GraspReach(const Grasp& grasp, const Eigen::Matrix4d& camera_from_object,

@@ -299,5 +299,41 @@ TEST(GraspSuggest, BuiltSampleModelTopSuggestionGripsOppositeFacesAtTheBoxWidth)
   }
 }
 
+// A grasp moved or turned by hand is scored as the suggestions are: the top suggestion on the
+// true box scores its own score again; moved along the box it keeps holding (lower centre
+// score); turned to close across the 160 mm length (wider than the 120 mm gripper) or moved off
+// the box it holds nothing.
+TEST(GraspScore, AMovedOrTurnedGraspIsScoredAsTheSuggestionsAre) {
+  const SynthObject box = MakeSynthObject("box");
+  const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.003, 0.0005, 5);
+  const GraspSuggestOptions options;
+  const GraspSuggestResult result = SuggestGrasps(points, options);
+  ASSERT_FALSE(result.suggestions.empty());
+  const GraspSuggestion& top = result.suggestions[0];
+  const GraspScore again = ScoreGrasp(points, top.grasp, options);
+  std::printf(
+      "top %.3f (friction %.3f, centre %.3f), scored again %.3f (friction %.3f, centre %.3f)\n",
+      top.score.total, top.score.friction, top.score.centre, again.total, again.friction,
+      again.centre);
+  EXPECT_NEAR(again.total, top.score.total, 0.03);
+  EXPECT_NEAR(again.width, top.score.width, 1e-9);
+  EXPECT_NEAR(again.approach, top.score.approach, 1e-9);
+  EXPECT_NEAR(again.centre, top.score.centre, 1e-9);
+
+  Grasp moved = top.grasp;
+  moved.position_in_object.x() += 0.05;  // Along the 160 mm length, still on the box.
+  const GraspScore moved_score = ScoreGrasp(points, moved, options);
+  EXPECT_GT(moved_score.total, 0.3);
+  EXPECT_LT(moved_score.centre, again.centre - 0.1);
+
+  Grasp turned = top.grasp;  // Closing across the length: the box does not fit.
+  turned.closing_in_object = turned.approach_in_object.cross(turned.closing_in_object).normalized();
+  EXPECT_LT(ScoreGrasp(points, turned, options).total, 0);
+
+  Grasp off = top.grasp;
+  off.position_in_object.x() += 0.3;  // Beside the box: nothing under the fingers.
+  EXPECT_LT(ScoreGrasp(points, off, options).total, 0);
+}
+
 }  // namespace
 }  // namespace aerograsp
