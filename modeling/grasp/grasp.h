@@ -189,7 +189,8 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points_in_o
 // axis that lie under a finger (within half the finger width of the closing line across it and
 // half the finger length along the approach) and inside the opening. `total` is -1 when the grasp
 // holds nothing: no point under one of the fingers, or a contact's normal outside the friction
-// cone around the closing axis. Collisions of the open fingers with the object are not checked. Throws Error when the options fail Check().
+// cone around the closing axis. Collisions of the open fingers with the object are not checked.
+// Throws Error when the options fail Check().
 GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points_in_object, const Grasp& grasp,
                       const GraspSuggestOptions& options);
 GraspScore ScoreGrasp(const Model& model, const Grasp& grasp, const GraspSuggestOptions& options);
