@@ -88,6 +88,25 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) / kDeg;
 }
 
+// The score of grasp `g` whose contacts' normals are `cone_angle_deg` off its closing line, on
+// an object with bounding-box `centre` and half-diagonal `radius`.
+GraspScore ScoreParts(const Grasp& g, double cone_angle_deg, const Eigen::Vector3d& centre,
+                      double radius, const GraspSuggestOptions& options) {
+  GraspScore sc;
+  sc.friction = 1.0 - cone_angle_deg / (std::atan(options.friction) / kDeg);
+  sc.width = std::clamp(
+      (options.gripper.max_opening_m - g.opening_width_m) / (0.25 * options.gripper.max_opening_m),
+      0.0, 1.0);
+  sc.centre = std::max(0.0, 1.0 - (g.position_in_object - centre).norm() / radius);
+  sc.approach = 0.5 * (1.0 - g.approach_in_object.normalized().z());
+  const double wsum = options.weight_friction + options.weight_width + options.weight_centre +
+                      options.weight_approach;
+  sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
+              options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
+             wsum;
+  return sc;
+}
+
 // Approach axis for a closing axis: straight down made perpendicular to it; when the closing axis
 // is (nearly) vertical, horizontal towards the centre.
 Eigen::Vector3d ApproachFor(const Eigen::Vector3d& closing, const Eigen::Vector3d& position,
@@ -308,18 +327,7 @@ GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points, const Grasp& g
   const double cone_deg = std::atan(options.friction) / kDeg;
   const double cone = std::max(AngleDeg(c, -normals[side_a]), AngleDeg(-c, -normals[side_b]));
   if (cone > cone_deg) return sc;
-  sc.friction = 1.0 - cone / cone_deg;
-  sc.width = std::clamp((options.gripper.max_opening_m - grasp.opening_width_m) /
-                            (0.25 * options.gripper.max_opening_m),
-                        0.0, 1.0);
-  sc.centre = std::max(0.0, 1.0 - (grasp.position_in_object - centre).norm() / radius);
-  sc.approach = 0.5 * (1.0 - a.z());
-  const double wsum = options.weight_friction + options.weight_width + options.weight_centre +
-                      options.weight_approach;
-  sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
-              options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
-             wsum;
-  return sc;
+  return ScoreParts(grasp, cone, centre, radius, options);
 }
 
 GraspScore ScoreGrasp(const Model& model, const Grasp& grasp, const GraspSuggestOptions& options) {
@@ -373,8 +381,6 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
 
   const double cone_deg = std::atan(options.friction) / kDeg;
   const double max_width = options.gripper.max_opening_m - 2 * options.finger_clearance_m;
-  const double wsum = options.weight_friction + options.weight_width + options.weight_centre +
-                      options.weight_approach;
 
   std::vector<GraspSuggestion> candidates;
   // Plane and reach checks, then the score; kept candidates go to `candidates`.
@@ -396,17 +402,8 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
         return;
       }
     }
-    GraspScore& sc = s.score;
-    sc.friction = 1.0 - s.cone_angle_deg / cone_deg;
-    sc.width = std::clamp((options.gripper.max_opening_m - g.opening_width_m) /
-                              (0.25 * options.gripper.max_opening_m),
-                          0.0, 1.0);
-    sc.centre = std::max(0.0, 1.0 - (g.position_in_object - centre).norm() / radius);
-    sc.approach = 0.5 * (1.0 - g.approach_in_object.z());
-    sc.total = (options.weight_friction * sc.friction + options.weight_width * sc.width +
-                options.weight_centre * sc.centre + options.weight_approach * sc.approach) /
-               wsum;
-    g.quality = std::clamp(sc.total, 0.0, 1.0);
+    s.score = ScoreParts(g, s.cone_angle_deg, centre, radius, options);
+    g.quality = std::clamp(s.score.total, 0.0, 1.0);
     candidates.push_back(std::move(s));
   };
 
