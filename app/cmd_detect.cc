@@ -91,6 +91,7 @@ struct DetectState {
   double live_rate = 30;
   std::string live_calibration;
   std::string live_size = "1280x720";
+  int live_width = 0, live_height = 0;  // live_size, read when the options are checked.
   int live_queue = 1;
   bool live_filter = false;
   CaptureOptions capture;
@@ -134,10 +135,10 @@ void ApplyOptions(DetectState& s) {
     if (!s.annotate.empty()) throw UsageError("--annotate is for captures, not --live");
     if (!(s.live_rate >= 0)) throw UsageError("--live-rate must be >= 0 frames per second");
     if (s.live_queue < 1) throw UsageError("--live-queue must be at least 1");
-    int w = 0, h = 0;
     char x = 0;
     std::istringstream size(s.live_size);
-    if (!(size >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0 || !size.eof()) {
+    if (!(size >> s.live_width >> x >> s.live_height) || x != 'x' || s.live_width <= 0 ||
+        s.live_height <= 0 || !size.eof()) {
       throw UsageError("--live-size '" + s.live_size + "' is not WIDTHxHEIGHT, e.g. 1280x720");
     }
   }
@@ -205,8 +206,8 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
   lo.rate_hz = s.live_rate;
   lo.calibration = s.live_calibration;
   lo.capture = s.capture;
-  char x = 0;
-  std::istringstream(s.live_size) >> lo.width >> x >> lo.height;
+  lo.width = s.live_width;
+  lo.height = s.live_height;
   const auto source = LiveSource::Open(s.live, lo);
   auto detector =
       std::make_unique<Detector>(models, source->calibration(), s.detector, s.stereo, s.arm);

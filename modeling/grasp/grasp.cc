@@ -107,6 +107,26 @@ GraspScore ScoreParts(const Grasp& g, double cone_angle_deg, const Eigen::Vector
   return sc;
 }
 
+// The model's points in double precision.
+std::vector<Eigen::Vector3d> PointsOf(const Model& model) {
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(model.num_points());
+  for (const Eigen::Vector3f& p : model.points_in_object) points.push_back(p.cast<double>());
+  return points;
+}
+
+// The centre of the points' bounding box and its half-diagonal (at least 1e-6 m).
+void BoundingBall(const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d* centre,
+                  double* radius) {
+  Eigen::Vector3d lo = points[0], hi = points[0];
+  for (const Eigen::Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  *centre = 0.5 * (lo + hi);
+  *radius = std::max(0.5 * (hi - lo).norm(), 1e-6);
+}
+
 // Approach axis for a closing axis: straight down made perpendicular to it; when the closing axis
 // is (nearly) vertical, horizontal towards the centre.
 Eigen::Vector3d ApproachFor(const Eigen::Vector3d& closing, const Eigen::Vector3d& position,
@@ -299,13 +319,9 @@ GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points, const Grasp& g
   GraspScore sc;
   sc.total = -1;
   if (points.size() < 10) return sc;
-  Eigen::Vector3d lo = points[0], hi = points[0];
-  for (const Eigen::Vector3d& p : points) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const Eigen::Vector3d centre = 0.5 * (lo + hi);
-  const double radius = std::max(0.5 * (hi - lo).norm(), 1e-6);
+  Eigen::Vector3d centre;
+  double radius = 0;
+  BoundingBall(points, &centre, &radius);
   const std::vector<Eigen::Vector3d> normals =
       EstimateNormals(points, options.normal_radius_m, options.min_normal_neighbors, centre);
   const Eigen::Vector3d c = grasp.closing_in_object.normalized();
@@ -331,19 +347,13 @@ GraspScore ScoreGrasp(const std::vector<Eigen::Vector3d>& points, const Grasp& g
 }
 
 GraspScore ScoreGrasp(const Model& model, const Grasp& grasp, const GraspSuggestOptions& options) {
-  std::vector<Eigen::Vector3d> points;
-  points.reserve(model.num_points());
-  for (const Eigen::Vector3f& p : model.points_in_object) points.push_back(p.cast<double>());
-  return ScoreGrasp(points, grasp, options);
+  return ScoreGrasp(PointsOf(model), grasp, options);
 }
 
 GraspSuggestResult SuggestGrasps(const Model& model, const GraspSuggestOptions& options,
                                  Progress* progress, const Eigen::Matrix4d* camera_from_object,
                                  const ArmOptions& arm) {
-  std::vector<Eigen::Vector3d> points;
-  points.reserve(model.num_points());
-  for (const Eigen::Vector3f& p : model.points_in_object) points.push_back(p.cast<double>());
-  return SuggestGrasps(points, options, progress, camera_from_object, arm);
+  return SuggestGrasps(PointsOf(model), options, progress, camera_from_object, arm);
 }
 
 GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
@@ -358,14 +368,12 @@ GraspSuggestResult SuggestGrasps(const std::vector<Eigen::Vector3d>& points,
                 std::to_string(points.size()));
   }
   GraspSuggestResult result;
-  Eigen::Vector3d lo = points[0], hi = points[0];
   for (const Eigen::Vector3d& p : points) {
     if (!Finite(p)) throw Error("grasp suggestion: a model point is not finite");
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
   }
-  const Eigen::Vector3d centre = 0.5 * (lo + hi);
-  const double radius = std::max(0.5 * (hi - lo).norm(), 1e-6);
+  Eigen::Vector3d centre;
+  double radius = 0;
+  BoundingBall(points, &centre, &radius);
   result.centre_in_object = centre;
 
   BeginStage(progress, "normals", 0);
