@@ -1,4 +1,5 @@
 find_package(SQLite3 REQUIRED)  # ROS 2 bags (ros2_bag.cc).
+find_package(yaml-cpp REQUIRED)  # Checks calibration YAML before OpenCV parses it.
 # ROS 1 bags (ros1_bag.cc): on by default where Debian's rosbag storage library is found; without
 # it the reader says that this build has no ROS 1 support.
 find_package(RosbagStorage QUIET)
@@ -37,7 +38,7 @@ aerograsp_add_library(NAME aerograsp_io
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
     Threads::Threads
-  PRIVATE_LINK SQLite::SQLite3 $<$<BOOL:${AEROGRASP_WITH_ROS1}>:RosbagStorage::RosbagStorage>
+  PRIVATE_LINK SQLite::SQLite3 yaml-cpp $<$<BOOL:${AEROGRASP_WITH_ROS1}>:RosbagStorage::RosbagStorage>
 )
 if(AEROGRASP_WITH_ROS1)
   target_compile_definitions(aerograsp_io PRIVATE AEROGRASP_HAVE_ROSBAG)

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/persistence.hpp>
 
@@ -53,21 +54,34 @@ std::string IndentBlockSequences(const std::string& text) {
   return out;
 }
 
-// OpenCV 4.6's YAML parser loops forever on some documents whose lines fall back below the
-// indentation of the first key (found by fuzzing; a block mapping cannot continue there in YAML
-// either). Throws Error naming the line.
+// OpenCV 4.6's YAML parser loops forever on two kinds of document (both found by fuzzing):
+// - lines that fall back below the indentation of the first key (a block mapping cannot continue
+//   there in YAML either);
+// - text after a "..." document end marker (OpenCV spins on a '-' that does not open "---").
+// A calibration file is one document, so both are refused. Throws Error naming the line.
 void CheckYamlIndentation(const std::string& text, const std::string& path) {
   std::istringstream in(text);
   std::string line;
-  int number = 0, root_indent = -1, root_line = 0;
+  int number = 0, root_indent = -1, root_line = 0, end_line = 0;
   while (std::getline(in, line)) {
     ++number;
     const size_t first = line.find_first_not_of(" \r");
     if (first == std::string::npos || line[first] == '#') continue;
-    if (line.compare(first, 1, "%") == 0 || line.compare(first, 3, "---") == 0 ||
-        line.compare(first, 3, "...") == 0) {
+    if (end_line > 0) {
+      throw Error(path + ": line " + std::to_string(number) +
+                  " follows the document end marker '...' (line " + std::to_string(end_line) +
+                  "): a calibration file is one YAML document");
+    }
+    if (line.compare(first, 3, "...") == 0) {
+      end_line = number;
+      const size_t rest = line.find_first_not_of(" \r", first + 3);
+      if (rest != std::string::npos && line[rest] != '#') {
+        throw Error(path + ": line " + std::to_string(number) +
+                    " has text after the document end marker '...': not valid YAML");
+      }
       continue;
     }
+    if (line.compare(first, 1, "%") == 0 || line.compare(first, 3, "---") == 0) continue;
     const int indent = static_cast<int>(first);
     if (root_indent < 0) {
       root_indent = indent;
@@ -80,6 +94,24 @@ void CheckYamlIndentation(const std::string& text, const std::string& path) {
   }
 }
 
+// OpenCV 4.6's YAML parser never returns on some malformed documents; each one fuzzing found was
+// also invalid YAML. So the text OpenCV will see is parsed first with yaml-cpp (YAML 1.2, fuzzed
+// upstream), and whatever it refuses is refused here, with its line and column.
+void CheckYamlSyntax(const std::string& text, const std::string& path) {
+  std::string standard = text;
+  // OpenCV's own directive "%YAML:1.0" is not YAML's "%YAML 1.0": comment it out (same lines).
+  if (standard.rfind("%YAML:", 0) == 0) standard[0] = '#';
+  try {
+    YAML::LoadAll(standard);
+  } catch (const YAML::Exception& e) {
+    std::ostringstream s;
+    s << path << ": malformed YAML";
+    if (!e.mark.is_null()) s << " at line " << e.mark.line + 1 << ", column " << e.mark.column + 1;
+    s << " (" << e.msg << ")";
+    throw Error(s.str());
+  }
+}
+
 // Opens a YAML/XML file with OpenCV. Plain YAML without the "%YAML:1.0" directive (Kalibr, ROS)
 // is accepted by adding the directive in memory.
 cv::FileStorage OpenStorage(const std::string& path) {
@@ -88,6 +120,7 @@ cv::FileStorage OpenStorage(const std::string& path) {
   if (!is_xml) {
     text = IndentBlockSequences(text);
     CheckYamlIndentation(text, path);
+    CheckYamlSyntax(text, path);
   }
   if (!is_xml && text.rfind("%YAML", 0) != 0) text = "%YAML:1.0\n" + text;
   try {

@@ -341,6 +341,27 @@ TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
   TempDir dir;
   ExpectError([&] { ReadCalibrationYaml(dir.Write("hang.yaml", " t: d\n x -: a\n-\nx")); },
               {"hang.yaml", "line 3 is indented less than the first key (line 1)"});
+  // Text after a "..." document end marker: OpenCV spins on the '-' (fuzz_calibration found it).
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("end.yaml", "a: 1\n...-0.1768\nR: 1\n")); },
+              {"end.yaml", "line 2 has text after the document end marker '...'"});
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("two.yaml", "a: 1\n...\n# c\n-1\n")); },
+              {"two.yaml", "line 4 follows the document end marker '...' (line 2)"});
+  // Anything yaml-cpp refuses is refused before OpenCV parses it (a document like this one, a
+  // mutated Kalibr camchain, made OpenCV spin), with the line and column.
+  ExpectError(
+      [&] {
+        ReadKalibrCamchain(dir.Write("chain.yaml",
+                                     "cam1:\n  T_cn_cnm1:\n  - [0.9, -0.1]\n"
+                                     " --- - [0.0, 1.0\n  - [0\n"));
+      },
+      {"chain.yaml", "malformed YAML at line"});
+  const std::string ended =
+      dir.Write("ended.yaml", "%YAML:1.0\n---\nT_BS:\n  cols: 4\n...\n# end\n");
+  try {  // A document end marker with only comments after it is fine.
+    ReadEurocSensors(ended, ended);
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).find("document end"), std::string::npos) << e.what();
+  }
   const std::string euroc = dir.Write("ok.yaml", "%YAML:1.0\n---\n# comment\nT_BS:\n  cols: 4\n");
   try {  // Directives, document markers and comments before the first key are no content.
     ReadEurocSensors(euroc, euroc);

@@ -8,6 +8,9 @@
 # out-of-memory inputs to build-fuzz/artifacts/<target>/, logs to build-fuzz/logs/<target>.log.
 # Prints one line per target and exits 1 when any target found something. Reproduce a finding
 # with `build-fuzz/fuzz/<target> <artifact>`.
+#
+# AEROGRASP_FUZZ_SEED=N fixes libFuzzer's seed (CI uses 1, so a red run can be replayed with the
+# same mutations); unset, every run draws a new seed and explores further.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -47,7 +50,9 @@ for t in "${TARGETS[@]}"; do
   [ -f "tests/fuzz/$t.dict" ] && dict=(-dict="tests/fuzz/$t.dict")
   start=$(date +%s)
   rc=0
-  "$B/fuzz/$t" "$corpus" "${dict[@]}" -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 \
+  seed=()
+  [ -n "${AEROGRASP_FUZZ_SEED:-}" ] && seed=(-seed="$AEROGRASP_FUZZ_SEED")
+  "$B/fuzz/$t" "$corpus" "${dict[@]}" "${seed[@]}" -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 \
     -timeout=10 -print_final_stats=1 -artifact_prefix="$artifacts/" >"$log" 2>&1 || rc=$?
   elapsed=$(( $(date +%s) - start ))
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

@@ -10,7 +10,7 @@ PACKAGES=(
   libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev
   libvtk9-dev libvtk9-qt-dev qtbase5-dev libqt5opengl5-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
-  libsqlite3-dev colmap
+  libsqlite3-dev libyaml-cpp-dev colmap
   librosbag-storage-dev libsensor-msgs-dev libroscpp-core-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
   xvfb xauth mesa-utils libgl1-mesa-dri
