@@ -7,7 +7,9 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <vector>
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/persistence.hpp>
@@ -94,15 +96,42 @@ void CheckYamlIndentation(const std::string& text, const std::string& path) {
   }
 }
 
+// yaml-cpp events are not needed, only whether it parses; the first document's start is kept.
+class DocumentStarts : public YAML::EventHandler {
+ public:
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
 // OpenCV 4.6's YAML parser never returns on some malformed documents; each one fuzzing found was
-// also invalid YAML. So the text OpenCV will see is parsed first with yaml-cpp (YAML 1.2, fuzzed
-// upstream), and whatever it refuses is refused here, with its line and column.
+// also invalid YAML. So the text OpenCV will see is parsed first by yaml-cpp (YAML 1.2, fuzzed
+// upstream), and what it refuses is refused here, with its line and column. A calibration file is
+// one document: a second one is refused too. (yaml-cpp 0.7's LoadAll itself never returns on
+// some inputs, such as a lone ",", so the parser is asked for two documents at most.)
 void CheckYamlSyntax(const std::string& text, const std::string& path) {
   std::string standard = text;
   // OpenCV's own directive "%YAML:1.0" is not YAML's "%YAML 1.0": comment it out (same lines).
   if (standard.rfind("%YAML:", 0) == 0) standard[0] = '#';
+  std::istringstream in(standard);
+  DocumentStarts handler;
   try {
-    YAML::LoadAll(standard);
+    YAML::Parser parser(in);
+    if (parser.HandleNextDocument(handler) && parser.HandleNextDocument(handler)) {
+      const YAML::Mark& second = handler.starts.back();
+      throw Error(path + ": a second YAML document starts at line " +
+                  std::to_string(second.line + 1) + ": a calibration file is one document");
+    }
   } catch (const YAML::Exception& e) {
     std::ostringstream s;
     s << path << ": malformed YAML";

@@ -355,6 +355,12 @@ TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
                                      " --- - [0.0, 1.0\n  - [0\n"));
       },
       {"chain.yaml", "malformed YAML at line"});
+  // A second document, or what yaml-cpp takes for one (a lone ","; its LoadAll never returns on
+  // that, so only two documents are asked for).
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("comma.yaml", ", ws:\ns:\n")); },
+              {"comma.yaml", "a second YAML document starts at line"});
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("docs.yaml", "a: 1\n---\nb: 2\n")); },
+              {"docs.yaml", "a second YAML document starts at line 2"});
   const std::string ended =
       dir.Write("ended.yaml", "%YAML:1.0\n---\nT_BS:\n  cols: 4\n...\n# end\n");
   try {  // A document end marker with only comments after it is fine.
