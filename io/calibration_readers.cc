@@ -56,10 +56,12 @@ std::string IndentBlockSequences(const std::string& text) {
   return out;
 }
 
-// OpenCV 4.6's YAML parser loops forever on two kinds of document (both found by fuzzing):
+// OpenCV 4.6's YAML parser loops forever on some documents that yaml-cpp (CheckYamlSyntax)
+// accepts or reads differently (all found by fuzzing):
 // - lines that fall back below the indentation of the first key (a block mapping cannot continue
 //   there in YAML either);
-// - text after a "..." document end marker (OpenCV spins on a '-' that does not open "---").
+// - text after a "..." document end marker (OpenCV spins on a '-' that does not open "---");
+// - a line "----x", which OpenCV takes for a document marker and YAML for text.
 // A calibration file is one document, so both are refused. Throws Error naming the line.
 void CheckYamlIndentation(const std::string& text, const std::string& path) {
   std::istringstream in(text);
@@ -83,7 +85,15 @@ void CheckYamlIndentation(const std::string& text, const std::string& path) {
       }
       continue;
     }
-    if (line.compare(first, 1, "%") == 0 || line.compare(first, 3, "---") == 0) continue;
+    if (line.compare(first, 3, "---") == 0) {
+      // A document marker is "---" alone or before a space; OpenCV takes "----x" for one too.
+      if (line.size() > first + 3 && line[first + 3] != ' ' && line[first + 3] != '\r') {
+        throw Error(path + ": line " + std::to_string(number) +
+                    " starts with '---' but is not a document marker: not valid YAML");
+      }
+      continue;
+    }
+    if (line.compare(first, 1, "%") == 0) continue;
     const int indent = static_cast<int>(first);
     if (root_indent < 0) {
       root_indent = indent;

@@ -361,6 +361,8 @@ TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
               {"comma.yaml", "a second YAML document starts at line"});
   ExpectError([&] { ReadCalibrationYaml(dir.Write("docs.yaml", "a: 1\n---\nb: 2\n")); },
               {"docs.yaml", "a second YAML document starts at line 2"});
+  ExpectError([&] { ReadCalibrationYaml(dir.Write("dash.yaml", "----x\n\n- 1\n-")); },
+              {"dash.yaml", "line 1 starts with '---' but is not a document marker"});
   const std::string ended =
       dir.Write("ended.yaml", "%YAML:1.0\n---\nT_BS:\n  cols: 4\n...\n# end\n");
   try {  // A document end marker with only comments after it is fine.
