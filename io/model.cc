@@ -109,6 +109,16 @@ void Model::Validate() const {
     throw Error(where + std::to_string(n) + " points but " +
                 std::to_string(observation_counts.size()) + " observation counts");
   }
+  if (!point_sigma_m.empty() && point_sigma_m.size() != n) {
+    throw Error(where + std::to_string(n) + " points but " + std::to_string(point_sigma_m.size()) +
+                " point standard deviations");
+  }
+  for (size_t i = 0; i < point_sigma_m.size(); ++i) {
+    if (!(point_sigma_m[i] >= 0 && point_sigma_m[i] <= kMaxPointDistanceM)) {
+      throw Error(where + "point " + std::to_string(i) + ": standard deviation " +
+                  Num(point_sigma_m[i]) + " m is not in [0, " + Num(kMaxPointDistanceM) + "] m");
+    }
+  }
   if (n > 0xFFFFFFFFull) throw Error(where + "too many points for 32-bit indices");
   for (size_t i = 0; i < n; ++i) {
     if (!AllFinite(points_in_object[i])) {

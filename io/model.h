@@ -94,6 +94,9 @@ struct Model {
   std::vector<Eigen::Vector3f> points_in_object;
   std::vector<std::array<uint8_t, 3>> colors;  // RGB.
   std::vector<uint32_t> observation_counts;
+  // Each point's largest position standard deviation (the principal axis of its covariance from
+  // the bundle adjustment, poses held fixed), metres. Empty in models built before it was stored.
+  std::vector<float> point_sigma_m;
 
   // Descriptors, one per row (CV_8U for binary descriptors, CV_32F otherwise); a point may have
   // several (views that differ a lot). descriptor_point[row] is the point the row belongs to.

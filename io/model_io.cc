@@ -191,6 +191,11 @@ json EncodePayloadV1(const Model& m) {
                  {"xyz_in_object", json::binary(std::move(xyz))},
                  {"rgb", json::binary(std::move(rgb))},
                  {"observation_counts", json::binary(PackU32(m.observation_counts))}};
+  if (!m.point_sigma_m.empty()) {
+    Binary sigma(4 * n);
+    for (size_t i = 0; i < n; ++i) PutF32(m.point_sigma_m[i], sigma.data() + 4 * i);
+    p["points"]["sigma_m"] = json::binary(std::move(sigma));
+  }
   p["descriptors"] = {{"type", DescriptorTypeName(m.descriptors)},
                       {"rows", m.descriptors.empty() ? 0 : m.descriptors.rows},
                       {"cols", m.descriptors.empty() ? 0 : m.descriptors.cols},
@@ -397,6 +402,11 @@ Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::strin
     }
   }
   m.observation_counts = UnpackU32(counts);
+  if (points.Has("sigma_m")) {  // Optional (models built before it was stored lack it).
+    const Binary& sigma = points["sigma_m"].Bytes(4 * n);
+    m.point_sigma_m.resize(n);
+    for (size_t i = 0; i < n; ++i) m.point_sigma_m[i] = GetF32(sigma.data() + 4 * i);
+  }
 
   const Node desc = p["descriptors"];
   const std::string type = desc["type"].String();
@@ -810,6 +820,7 @@ nlohmann::json ModelToJson(const Model& m) {
   j["points_in_object"] = std::move(points);
   j["colors"] = std::move(colors);
   j["observation_counts"] = m.observation_counts;
+  if (!m.point_sigma_m.empty()) j["point_sigma_m"] = m.point_sigma_m;
   const Binary blob = DescriptorBlob(m.descriptors);
   j["descriptors"] = {{"type", DescriptorTypeName(m.descriptors)},
                       {"rows", m.descriptors.empty() ? 0 : m.descriptors.rows},

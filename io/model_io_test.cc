@@ -71,6 +71,7 @@ Model MakeModel(int num_points, bool float_descriptors, bool with_observations =
     m.colors.push_back(
         {static_cast<uint8_t>(i), static_cast<uint8_t>(3 * i), static_cast<uint8_t>(255 - i)});
     m.observation_counts.push_back(2 + i % 5);
+    m.point_sigma_m.push_back(0.0005f + 1e-5f * static_cast<float>(i % 300));
   }
   const int rows = num_points + num_points / 2;
   if (float_descriptors) {
@@ -143,6 +144,7 @@ void ExpectModelsEqual(const Model& a, const Model& b) {
     EXPECT_EQ(a.colors[i], b.colors[i]) << "point " << i;
     EXPECT_EQ(a.observation_counts[i], b.observation_counts[i]) << "point " << i;
   }
+  EXPECT_EQ(a.point_sigma_m, b.point_sigma_m);
   ASSERT_EQ(a.descriptors.type(), b.descriptors.type());
   ASSERT_EQ(a.descriptors.size(), b.descriptors.size());
   if (!a.descriptors.empty()) {
@@ -274,8 +276,9 @@ TEST(ModelIo, TenThousandOrbPointsStaySmall) {
   const std::string path = TempDir("size") + "/big.agm";
   WriteModel(model, path);
   const size_t file_size = fs::file_size(path);
-  // xyz float32 + rgb + u32 observation count + 32-byte descriptor + u32 descriptor->point.
-  const size_t raw = n * (12 + 3 + 4 + 32 + 4);
+  // xyz float32 + rgb + u32 observation count + float32 sigma + 32-byte descriptor + u32
+  // descriptor->point.
+  const size_t raw = n * (12 + 3 + 4 + 4 + 32 + 4);
   std::cout << "10k-point ORB model: " << file_size << " bytes, raw arrays " << raw << " bytes\n";
   EXPECT_LT(file_size, 600u * 1024u);
   EXPECT_GE(file_size, raw);

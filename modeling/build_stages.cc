@@ -506,6 +506,11 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
     auto& pf = out.point_frames[p];
     if (std::find(pf.begin(), pf.end(), o.frame) == pf.end()) pf.push_back(o.frame);
   }
+  out.point_sigma_m.resize(tracks.size());
+  {
+    const std::vector<Eigen::Matrix3d> cov = PointCovariances(problem);
+    for (size_t t = 0; t < tracks.size(); ++t) out.point_sigma_m[t] = LargestSigma(cov[t]);
+  }
   for (size_t t = 0; t < tracks.size(); ++t) {
     out.point_error_px[t] /= std::max(1, nobs[t]);
     if (static_cast<int>(out.point_frames[t].size()) >= options.tracks.min_track_frames) {
@@ -620,6 +625,8 @@ void AssembleModel(const Capture& capture, const FrameSet& set, const LinkedFram
     model.colors.push_back({static_cast<uint8_t>(r / count), static_cast<uint8_t>(gsum / count),
                             static_cast<uint8_t>(b / count)});
     model.observation_counts.push_back(static_cast<uint32_t>(seen_in.size()));
+    model.point_sigma_m.push_back(static_cast<float>(
+        std::min(adjusted.point_sigma_m[t], Model::kMaxPointDistanceM)));  // Finite.
     for (int d :
          RepresentativeDescriptors(descs, set.norm_type, options.max_descriptors_per_point)) {
       model.descriptors.push_back(descs[static_cast<size_t>(d)]);

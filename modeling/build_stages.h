@@ -198,6 +198,7 @@ struct AdjustedPoints {
   StereoScaleFit fit;
   std::vector<std::vector<int>> point_frames;  // Frames that still observe each track.
   std::vector<double> point_error_px;          // Mean reprojection error of each track.
+  std::vector<double> point_sigma_m;           // Each track's largest position standard deviation.
   std::vector<int> good_points;                // Tracks still seen in k frames.
 };
 AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, LinkedFrames* linked,

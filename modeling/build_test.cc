@@ -36,6 +36,15 @@ TEST(BuildModel, StereoOrbitIsMetricAndAccurate) {
   EXPECT_LT(a.frame_rotation_deg, 1.0);
   EXPECT_GT(r.model.num_points(), 300u);
   EXPECT_NEAR(r.summary.scale.svd_fit, 1.0, 0.01);
+  // The points' standard deviations are honest: their distance to the true surface (the normal
+  // part of their error) is within 2 sigma for about 95 % (measured 97.7 %), and sigma is not
+  // inflated either (a doubled sigma would put 99.9 % within). Median sigma measured 0.87 mm.
+  ASSERT_EQ(r.model.point_sigma_m.size(), r.model.num_points());
+  EXPECT_GT(a.points_within_2_sigma, 0.92);
+  EXPECT_LT(a.points_within_3_sigma, 0.999);
+  EXPECT_GT(a.median_sigma_m, 0.0003);
+  EXPECT_LT(a.median_sigma_m, 0.002);
+  EXPECT_NEAR(r.quality.point_sigma_median_m, a.median_sigma_m, 1e-6);
 }
 
 TEST(BuildModel, LeftOnlyWithSvdScaleLandsWithinOnePercent) {
@@ -79,6 +88,8 @@ TEST(BuildModel, TurntableCaptureModelsTheObjectNotTheRoom) {
     EXPECT_TRUE(r.quality.problems.empty()) << label;
     EXPECT_GT(r.quality.azimuth_span_deg, 300) << label;
     EXPECT_GT(r.model.num_points(), 200u) << label;
+    // Measured 95.9 / 93.1 % of the points within 2 sigma of the true surface.
+    EXPECT_GT(a.points_within_2_sigma, 0.88) << label;
   }
 }
 

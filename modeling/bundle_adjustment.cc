@@ -1,10 +1,12 @@
 #include "modeling/bundle_adjustment.h"
 
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <Eigen/Dense>
 
 #include "io/error.h"
 #include "io/options.h"
@@ -110,6 +112,46 @@ double BundleProblem::RmsError() const {
     ++n;
   }
   return n ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+}
+
+std::vector<Eigen::Matrix3d> PointCovariances(const BundleProblem& problem) {
+  const size_t n = problem.point_in_world.size();
+  std::vector<Eigen::Matrix3d> information(n, Eigen::Matrix3d::Zero());
+  std::vector<int> count(n, 0);
+  double weighted_sq = 0;
+  size_t num_active = 0;
+  for (const auto& o : problem.observations) {
+    if (!o.active) continue;
+    const Rigid3& cam_from_world = problem.cam_from_world[static_cast<size_t>(o.frame)];
+    const Eigen::Vector3d p = cam_from_world * problem.point_in_world[static_cast<size_t>(o.point)];
+    if (p.z() <= 1e-9) continue;
+    const double x = p.x() - (o.camera == 1 ? problem.baseline_m : 0.0), z = p.z();
+    Eigen::Matrix<double, 2, 3> d_pixel_d_cam;
+    d_pixel_d_cam << problem.f / z, 0, -problem.f * x / (z * z), 0, problem.f / z,
+        -problem.f * p.y() / (z * z);
+    const Eigen::Matrix<double, 2, 3> J = d_pixel_d_cam * cam_from_world.linear();
+    information[static_cast<size_t>(o.point)] += J.transpose() * J / (o.sigma * o.sigma);
+    ++count[static_cast<size_t>(o.point)];
+    const double w = problem.WeightedError(o);
+    weighted_sq += w * w;
+    ++num_active;
+  }
+  const double variance_factor = num_active ? weighted_sq / static_cast<double>(num_active) : 1.0;
+  std::vector<Eigen::Matrix3d> out(
+      n, Eigen::Matrix3d::Constant(std::numeric_limits<double>::infinity()));
+  for (size_t i = 0; i < n; ++i) {
+    if (count[i] < 2) continue;
+    Eigen::FullPivLU<Eigen::Matrix3d> lu(information[i]);
+    if (!lu.isInvertible()) continue;
+    out[i] = variance_factor * lu.inverse();
+  }
+  return out;
+}
+
+double LargestSigma(const Eigen::Matrix3d& covariance) {
+  if (!covariance.allFinite()) return std::numeric_limits<double>::infinity();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(covariance, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
 }
 
 BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,

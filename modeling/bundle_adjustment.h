@@ -72,6 +72,17 @@ struct BundleReport {
 // Checks `progress` for a cancel between iterations (throws CancelledError).
 BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options, Progress* progress);
 
+// Each point's position uncertainty in the world frame, from its active observations with the
+// adjusted poses held fixed (so a lower bound; the poses are shared by hundreds of points and far
+// better known than one point): covariance = s^2 (sum J^T J / sigma^2)^-1, where J is the
+// projection's Jacobian for the point and s^2 the adjustment's variance factor (mean squared
+// weighted error over all active observations, so the pixel noise is what the capture showed).
+// A point with fewer than two active observations gets an infinite covariance. Metres squared.
+std::vector<Eigen::Matrix3d> PointCovariances(const BundleProblem& problem);
+
+// The largest standard deviation of a covariance (its principal axis), metres.
+double LargestSigma(const Eigen::Matrix3d& covariance);
+
 // The paper's scale recovery: for every frame k, the similarity that best maps the model points
 // seen in k onto their stereo triangulation in k (SVD/Umeyama); the frame with the lowest mean
 // distance score gives the scale.

@@ -121,6 +121,12 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
     for (double s : frame_scales) dev.push_back(std::abs(s - m));
     q.scale_spread_percent = 100.0 * 1.4826 * Median(dev) / std::max(1e-12, m);
   }
+  if (!model.point_sigma_m.empty()) {
+    std::vector<double> sigma(model.point_sigma_m.begin(), model.point_sigma_m.end());
+    std::sort(sigma.begin(), sigma.end());
+    q.point_sigma_median_m = sigma[sigma.size() / 2];
+    q.point_sigma_p95_m = sigma[std::min(sigma.size() - 1, sigma.size() * 95 / 100)];
+  }
 
   if (q.views >= 2 && q.view_spread_deg < options.min_view_spread_deg) {
     q.problems.push_back("the views barely turn around the object: all " + std::to_string(q.views) +
@@ -167,6 +173,8 @@ nlohmann::json BuildQuality::ToJson() const {
           {"reprojection_rms_px", reprojection_rms_px},
           {"scale_spread_percent", scale_spread_percent},
           {"scale_frames", scale_frames},
+          {"point_sigma_mm",
+           {{"median", 1000 * point_sigma_median_m}, {"p95", 1000 * point_sigma_p95_m}}},
           {"extent_mm", {1000 * extent_m.x(), 1000 * extent_m.y(), 1000 * extent_m.z()}},
           {"up_from", up_source},
           {"problems", problems},
@@ -193,6 +201,10 @@ BuildQuality BuildQuality::FromJson(const nlohmann::json& j) {
   q.reprojection_rms_px = j.value("reprojection_rms_px", 0.0);
   q.scale_spread_percent = j.value("scale_spread_percent", 0.0);
   q.scale_frames = j.value("scale_frames", 0);
+  if (j.contains("point_sigma_mm") && j["point_sigma_mm"].is_object()) {
+    q.point_sigma_median_m = j["point_sigma_mm"].value("median", 0.0) / 1000.0;
+    q.point_sigma_p95_m = j["point_sigma_mm"].value("p95", 0.0) / 1000.0;
+  }
   if (j.contains("extent_mm") && j["extent_mm"].is_array() && j["extent_mm"].size() == 3) {
     q.extent_m = Eigen::Vector3d(j["extent_mm"][0].get<double>(), j["extent_mm"][1].get<double>(),
                                  j["extent_mm"][2].get<double>()) /
@@ -218,6 +230,10 @@ std::string BuildQuality::Summary(const std::string& prefix, int label_width) co
     << " px, frame scales agree to " << Fixed(scale_spread_percent, 2) << " % (" << scale_frames
     << " frames), extent " << Fixed(1000 * extent_m.x(), 0) << " x "
     << Fixed(1000 * extent_m.y(), 0) << " x " << Fixed(1000 * extent_m.z(), 0) << " mm\n";
+  if (point_sigma_median_m > 0) {
+    s << label("sigma") << "points " << Fixed(1000 * point_sigma_median_m, 2) << " mm median, "
+      << Fixed(1000 * point_sigma_p95_m, 2) << " mm at 95 % (position standard deviation)\n";
+  }
   s << label("verdict");
   if (problems.empty()) {
     s << "ok";

@@ -12,6 +12,12 @@
 //   reprojection the adjustment's RMS error, px.
 //   scale        the spread (robust standard deviation) of the scales that each frame's own
 //                stereo points give against the model, %: the frames agree on the metric scale.
+//   sigma        the points' position standard deviations (Model::point_sigma_m), median and
+//                95th percentile, mm. Honest on rendered captures: about 95 % of the points lie
+//                within 2 sigma of the true surface (modeling/build_test.cc). No standard
+//                deviation of the scale is given: the frames' spread over the square root of
+//                their number was 3-6x below the true scale errors on ten renders (the error is
+//                bias, not noise); the spread itself is the honest bound.
 //   extent       the model's bounding box in the object frame, mm.
 //   up           where the object's up direction came from; from a camera "orbit" that covers
 //                little azimuth (a straight approach) it is a guess, and so is the segmentation.
@@ -66,6 +72,7 @@ struct BuildQuality {
   double reprojection_rms_px = 0;
   double scale_spread_percent = 0;
   int scale_frames = 0;
+  double point_sigma_median_m = 0, point_sigma_p95_m = 0;
   Eigen::Vector3d extent_m = Eigen::Vector3d::Zero();
   std::string up_source;
   std::vector<std::string> problems;  // Empty when every check passes.

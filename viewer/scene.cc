@@ -497,6 +497,7 @@ size_t CropModelToBox(Model* model, const Eigen::Vector3d& lo, const Eigen::Vect
   filter(m.points_in_object);
   filter(m.colors);
   filter(m.observation_counts);
+  filter(m.point_sigma_m);
   if (!m.descriptors.empty()) {
     cv::Mat descriptors;
     std::vector<uint32_t> descriptor_point;

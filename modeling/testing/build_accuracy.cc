@@ -59,12 +59,25 @@ BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
       f.renderer->frame(static_cast<size_t>(r.frame_indices[0])).left_from_object.inverse() *
       left_from_rect * r.cam_from_world[0];
   const Eigen::Isometry3d world_from_object = r.object_from_world.inverse();
-  std::vector<double> dist;
-  for (const auto& p : r.model.points_in_object) {
-    dist.push_back(DistanceToObjectSurface(
-        f.renderer->object(), gt_object_from_world * (world_from_object * p.cast<double>())));
+  std::vector<double> dist, sigma;
+  int within2 = 0, within3 = 0;
+  for (size_t i = 0; i < r.model.points_in_object.size(); ++i) {
+    const Eigen::Vector3d p = r.model.points_in_object[i].cast<double>();
+    dist.push_back(DistanceToObjectSurface(f.renderer->object(),
+                                           gt_object_from_world * (world_from_object * p)));
     a.points_over_2mm += dist.back() > 0.002;
     a.points_over_3mm += dist.back() > 0.003;
+    if (i < r.model.point_sigma_m.size()) {
+      sigma.push_back(r.model.point_sigma_m[i]);
+      within2 += dist.back() <= 2 * sigma.back();
+      within3 += dist.back() <= 3 * sigma.back();
+    }
+  }
+  if (!sigma.empty()) {
+    a.points_within_2_sigma = within2 / static_cast<double>(sigma.size());
+    a.points_within_3_sigma = within3 / static_cast<double>(sigma.size());
+    std::nth_element(sigma.begin(), sigma.begin() + sigma.size() / 2, sigma.end());
+    a.median_sigma_m = sigma[sigma.size() / 2];
   }
   std::sort(dist.begin(), dist.end());
   a.median_surface_m = dist.empty() ? 1.0 : dist[dist.size() / 2];
@@ -78,9 +91,11 @@ BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
                RotationAngleDeg(gt_from_ours.linear(), half_turn));
   std::printf(
       "%-28s trajectory rms %.3f mm, scale error %.4f %%, surface median %.3f mm max %.3f mm "
-      "(%d > 2 mm, %d > 3 mm of %zu), object frame %.3f mm %.3f deg, %zu frames\n",
+      "(%d > 2 mm, %d > 3 mm of %zu; point sigma median %.3f mm, %.1f %% within 2 sigma, %.1f %% "
+      "within 3), object frame %.3f mm %.3f deg, %zu frames\n",
       label.c_str(), 1e3 * a.trajectory_rms_m, 100 * a.scale_error, 1e3 * a.median_surface_m,
       1e3 * a.max_surface_m, a.points_over_2mm, a.points_over_3mm, dist.size(),
+      1e3 * a.median_sigma_m, 100 * a.points_within_2_sigma, 100 * a.points_within_3_sigma,
       1e3 * a.frame_translation_m, a.frame_rotation_deg, r.cam_from_world.size());
   return a;
 }

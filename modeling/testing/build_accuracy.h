@@ -29,6 +29,11 @@ struct BuildAccuracy {
   double max_surface_m = 0;
   int points_over_2mm = 0;
   int points_over_3mm = 0;
+  // Share of points whose distance to the true surface is within 2 and 3 of their own largest
+  // standard deviations (Model::point_sigma_m); the distance is the error's normal part only.
+  double points_within_2_sigma = 0;
+  double points_within_3_sigma = 0;
+  double median_sigma_m = 0;
   double frame_translation_m = 0;  // Object frame vs the true one (up to a half turn about z).
   double frame_rotation_deg = 0;
 };
