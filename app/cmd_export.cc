@@ -7,6 +7,7 @@
 #include "app/command.h"
 #include "io/atomic_file.h"
 #include "io/error.h"
+#include "io/model_export.h"
 #include "io/model_io.h"
 #include "io/output_guard.h"
 #include "modeling/colmap_backend.h"

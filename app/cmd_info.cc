@@ -9,6 +9,7 @@
 #include "app/build_summary.h"
 #include "app/command.h"
 #include "io/error.h"
+#include "io/model_export.h"
 #include "io/model_io.h"
 #include "io/text.h"
 

@@ -21,8 +21,13 @@ aerograsp_add_library(NAME aerograsp_io
     calibration.cc
     calibration_readers.cc
     capture.cc
+    cbor.cc
+    colmap_io.cc
     image_file.cc
     model.cc
+    model_export.cc
+    model_export_colmap.cc
+    model_fields.cc
     model_io.cc
     options.cc
     output_guard.cc
@@ -47,6 +52,7 @@ endif()
 aerograsp_add_test(NAME io_options_test SRCS options_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_calibration_test SRCS calibration_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_capture_test SRCS capture_test.cc LINK aerograsp_io)
+aerograsp_add_test(NAME io_colmap_io_test SRCS colmap_io_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_model_io_test SRCS model_io_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_rectify_test SRCS rectify_test.cc LINK aerograsp_io)
 aerograsp_add_test(NAME io_output_guard_test SRCS output_guard_test.cc LINK aerograsp_io)

@@ -1,4 +1,5 @@
-// Reading and writing models and their exports.
+// Reading and writing models: the `.agm` format. The exports (PLY, JSON, COLMAP) and the
+// summary are in io/model_export.h.
 //
 // `.agm` files are a 24-byte header (magic, `format_version`, CRC-32, payload size) followed by
 // one CBOR (RFC 8949) map, self-describing; points, indices and descriptors are packed
@@ -10,8 +11,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "io/model.h"
 
@@ -37,32 +36,10 @@ Model ReadModel(const std::string& path);
 std::string EncodeModel(const Model& model);
 Model DecodeModel(const std::string& bytes, const std::string& source);
 
-// COLMAP text model (cameras.txt, images.txt, points3D.txt) of the modeling frames in `dir`
-// (created if missing), in the ORIGINAL (unrectified, distorted) capture cameras:
-// - cameras 1 (left) and 2 (right), model OPENCV (fx fy cx cy k1 k2 p1 p2), or FULL_OPENCV when
-//   the calibration has non-zero k3..k6; principal points shifted by +0.5 to COLMAP's pixel
-//   convention (the centre of the top-left pixel is (0.5, 0.5));
-// - for view i, image 2i+1 = view.left_image (left camera, left_from_object =
-//   left_from_left_rect * cam_from_object) and image 2i+2 = view.right_image
-//   (right_from_object = right_from_left * left_from_object); POINTS2D are the view's
-//   observations mapped from rectified to original distorted pixels, sorted by point;
-// - POINT3D_ID = point index + 1, ERROR = mean distance (px) between the track's 2D points and
-//   the point projected with the written cameras and poses.
-// Throws Error when the model has no calibration or views, or the distortion cannot be expressed.
-void ExportModelColmap(const Model& model, const std::string& dir);
-
 // CRC-32 (IEEE 802.3 polynomial, reflected, as zlib's crc32()).
 uint32_t Crc32(const void* data, size_t size);
 // RFC 4648 base64 with padding. Decode throws Error on malformed input.
 std::string Base64Encode(const void* data, size_t size);
 std::string Base64Decode(const std::string& text);
-
-// Everything in the model as JSON (descriptors base64) — `aerograsp export --json`.
-nlohmann::json ModelToJson(const Model& model);
-void ExportModelJson(const Model& model, const std::string& path);
-// Points with colours as binary PLY, for MeshLab/CloudCompare.
-void ExportModelPly(const Model& model, const std::string& path);
-// Short summary for `aerograsp info`.
-nlohmann::json ModelSummary(const Model& model);
 
 }  // namespace aerograsp

@@ -1,4 +1,5 @@
 #include "io/model_io.h"
+#include "io/model_export.h"
 
 #include <gtest/gtest.h>
 
@@ -891,19 +892,19 @@ TEST(ModelExport, JsonHoldsEverything) {
 // ---------------------------------------------------------------------------------------------
 // COLMAP export of a synthetic rig with known poses and distortion.
 
-struct ColmapCamera {
+struct ParsedCamera {
   std::string model;
   int width = 0, height = 0;
   std::vector<double> params;
 };
-struct ColmapImage {
+struct ParsedImage {
   Eigen::Quaterniond q;
   Eigen::Vector3d t;
   int camera_id = 0;
   std::string name;
   std::vector<std::pair<Eigen::Vector2d, long>> points2d;
 };
-struct ColmapPoint {
+struct ParsedPoint {
   Eigen::Vector3d xyz;
   std::array<int, 3> rgb;
   double error = 0;
@@ -927,7 +928,7 @@ std::vector<std::string> DataLines(const std::string& path, std::string* header 
 }
 
 // COLMAP's OPENCV camera model, written out here independently of OpenCV.
-Eigen::Vector2d ColmapProject(const ColmapCamera& c, const Eigen::Vector3d& p_cam) {
+Eigen::Vector2d ColmapProject(const ParsedCamera& c, const Eigen::Vector3d& p_cam) {
   const double x = p_cam.x() / p_cam.z(), y = p_cam.y() / p_cam.z();
   const double k1 = c.params[4], k2 = c.params[5], p1 = c.params[6], p2 = c.params[7];
   const double r2 = x * x + y * y;
@@ -1029,11 +1030,11 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
 
   // cameras.txt
   std::string header;
-  std::map<int, ColmapCamera> cameras;
+  std::map<int, ParsedCamera> cameras;
   for (const std::string& line : DataLines(dir + "/cameras.txt", &header)) {
     std::istringstream s(line);
     int id;
-    ColmapCamera c;
+    ParsedCamera c;
     s >> id >> c.model >> c.width >> c.height;
     double v;
     while (s >> v) c.params.push_back(v);
@@ -1054,11 +1055,11 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
   const std::vector<std::string> image_lines = DataLines(dir + "/images.txt", &header);
   EXPECT_NE(header.find("#   POINTS2D[] as (X, Y, POINT3D_ID)"), std::string::npos);
   ASSERT_EQ(image_lines.size(), 2u * 2 * num_views);
-  std::map<int, ColmapImage> images;
+  std::map<int, ParsedImage> images;
   for (size_t k = 0; k < image_lines.size(); k += 2) {
     std::istringstream s(image_lines[k]);
     int id;
-    ColmapImage img;
+    ParsedImage img;
     s >> id >> img.q.w() >> img.q.x() >> img.q.y() >> img.q.z() >> img.t.x() >> img.t.y() >>
         img.t.z() >> img.camera_id >> img.name;
     std::istringstream p(image_lines[k + 1]);
@@ -1076,7 +1077,7 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
   for (int v = 0; v < num_views; ++v) {
     for (int c = 0; c < 2; ++c) {
       const int id = 2 * v + c + 1;
-      const ColmapImage& img = images[id];
+      const ParsedImage& img = images[id];
       EXPECT_EQ(img.camera_id, c + 1);
       EXPECT_EQ(img.name, (c == 0 ? m.views[v].left_image : m.views[v].right_image));
       Eigen::Matrix4d truth = left_from_object[v];
@@ -1116,7 +1117,7 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
   for (size_t k = 0; k < point_lines.size(); ++k) {
     std::istringstream s(point_lines[k]);
     int id;
-    ColmapPoint p;
+    ParsedPoint p;
     s >> id >> p.xyz.x() >> p.xyz.y() >> p.xyz.z() >> p.rgb[0] >> p.rgb[1] >> p.rgb[2] >> p.error;
     int image_id, idx;
     while (s >> image_id >> idx) p.track.push_back({image_id, idx});

@@ -18,7 +18,9 @@ aerograsp_add_library(NAME aerograsp_modeling
     bundle_adjustment.cc
     colmap_backend.cc
     colmap_database.cc
-    colmap_io.cc
+    colmap_import.cc
+    colmap_run.cc
+    colmap_workspace.cc
     geometry.cc
     keyframes.cc
     object_motion.cc
@@ -38,7 +40,7 @@ endif()
 
 aerograsp_add_test(NAME modeling_build_test SRCS build_test.cc LINK aerograsp_test_support COST 140)
 aerograsp_add_test(NAME modeling_quality_test SRCS quality_test.cc LINK aerograsp_modeling)
-aerograsp_add_test(NAME modeling_colmap_io_test SRCS colmap_io_test.cc
+aerograsp_add_test(NAME modeling_colmap_database_test SRCS colmap_database_test.cc
   LINK aerograsp_modeling)
 aerograsp_add_test(NAME modeling_colmap_backend_test SRCS colmap_backend_test.cc
   LINK aerograsp_test_support COST 130)

@@ -1,7 +1,7 @@
 // The COLMAP backend: triangulation and bundle adjustment by the `colmap` program.
 //
 // Debian ships COLMAP 3.8 as a program without libraries, so aerograsp drives it headless through
-// its documented file formats (modeling/colmap_database.h, modeling/colmap_io.h). Our own steps
+// its documented file formats (modeling/colmap_database.h, io/colmap_io.h). Our own steps
 // 1-4 (rectification, stereo-filtered features, verified pairs, Algorithm 1 tracks) are written
 // as a COLMAP workspace:
 //

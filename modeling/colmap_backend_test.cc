@@ -12,12 +12,12 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "io/colmap_io.h"
 #include "io/error.h"
 #include "io/model_io.h"
 #include "io/rectify.h"
 #include "modeling/build.h"
 #include "modeling/colmap_database.h"
-#include "modeling/colmap_io.h"
 #include "modeling/synth/synth.h"
 #include "modeling/testing/build_accuracy.h"
 

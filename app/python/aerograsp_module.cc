@@ -22,6 +22,7 @@
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model.h"
+#include "io/model_export.h"
 #include "io/model_io.h"
 #include "io/options.h"
 #include "io/progress.h"

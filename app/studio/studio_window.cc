@@ -28,6 +28,7 @@
 #include "app/studio/studio_common.h"
 #include "app/studio/verify_panel.h"
 #include "app/studio/view_panel.h"
+#include "io/model_export.h"
 #include "io/model_io.h"
 #include "viewer/scene.h"
 

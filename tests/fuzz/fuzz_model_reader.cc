@@ -7,6 +7,7 @@
 #include <string>
 
 #include "io/error.h"
+#include "io/model_export.h"
 #include "io/model_io.h"
 #include "tests/fuzz/fuzz_files.h"
 

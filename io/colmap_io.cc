@@ -1,4 +1,4 @@
-#include "modeling/colmap_io.h"
+#include "io/colmap_io.h"
 
 #include <cstring>
 #include <filesystem>
@@ -7,8 +7,10 @@
 #include <limits>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
+#include "io/atomic_file.h"
 #include "io/error.h"
-#include "io/options.h"
 
 namespace aerograsp {
 namespace {
@@ -168,14 +170,14 @@ int ColmapCameraModelNumParams(int model_id) {
   return kModels[model_id].num_params;
 }
 
-Rigid3 ColmapImage::CamFromWorld() const {
-  Rigid3 T = Rigid3::Identity();
+Eigen::Isometry3d ColmapImage::CamFromWorld() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = cam_from_world_q.normalized().toRotationMatrix();
   T.translation() = cam_from_world_t;
   return T;
 }
 
-void ColmapImage::SetCamFromWorld(const Rigid3& cam_from_world) {
+void ColmapImage::SetCamFromWorld(const Eigen::Isometry3d& cam_from_world) {
   cam_from_world_q = Eigen::Quaterniond(cam_from_world.linear()).normalized();
   if (cam_from_world_q.w() < 0) cam_from_world_q.coeffs() *= -1;
   cam_from_world_t = cam_from_world.translation();
@@ -397,6 +399,21 @@ void WriteColmapModelText(const ColmapReconstruction& m, const std::string& dir)
     }
     WriteFileAtomic(Join(root, "points3D.txt"), out.str());
   }
+}
+
+void WriteColmapRigConfig(const std::vector<ColmapRig>& rigs, const std::string& path) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const ColmapRig& rig : rigs) {
+    nlohmann::json cameras = nlohmann::json::array();
+    for (const ColmapRigCamera& c : rig.cameras) {
+      cameras.push_back({{"camera_id", c.camera_id},
+                         {"image_prefix", c.image_prefix},
+                         {"rel_tvec", {c.rel_t.x(), c.rel_t.y(), c.rel_t.z()}},
+                         {"rel_qvec", {c.rel_q.w(), c.rel_q.x(), c.rel_q.y(), c.rel_q.z()}}});
+    }
+    out.push_back({{"ref_camera_id", rig.ref_camera_id}, {"cameras", std::move(cameras)}});
+  }
+  WriteFileAtomic(path, out.dump(2) + "\n");
 }
 
 }  // namespace aerograsp
