@@ -4,8 +4,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "io/error.h"
 
@@ -133,6 +135,44 @@ TEST(ColmapIo, TruncatedBinaryIsRefused) {
   const std::string msg = ErrorOf([&] { ReadColmapModel(dir); });
   EXPECT_NE(msg.find("cameras.bin"), std::string::npos) << msg;
   EXPECT_NE(msg.find("does not fit"), std::string::npos) << msg;
+}
+
+// The header lines' means and every number that is not a short fraction need all 17 digits.
+TEST(ColmapIo, TextHasSeventeenSignificantDigits) {
+  const std::string dir = Fresh("digits");
+  ColmapReconstruction m = SmallModel();
+  m.points.at(7).error = 0.1;
+  WriteColmapModelText(m, dir);
+  std::ifstream in(dir + "/points3D.txt");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find(" 0.66666666666666663 "), std::string::npos) << text;  // 2/3
+  EXPECT_NE(text.find(" 0.10000000000000001 "), std::string::npos) << text;  // 0.1
+  EXPECT_EQ(ReadColmapModel(dir).points.at(7).error, 0.1);
+}
+
+TEST(ColmapIo, RigConfigIsColmapsJson) {
+  const std::string path = Fresh("rig") + "/rig.json";
+  ColmapRig rig;
+  rig.ref_camera_id = 1;
+  ColmapRigCamera left, right;
+  left.camera_id = 1;
+  left.image_prefix = "left/";
+  right.camera_id = 2;
+  right.image_prefix = "right/";
+  right.rel_t = Eigen::Vector3d(-0.12, 0, 0);
+  rig.cameras = {left, right};
+  WriteColmapRigConfig({rig}, path);
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0].at("ref_camera_id"), 1);
+  ASSERT_EQ(j[0].at("cameras").size(), 2u);
+  const nlohmann::json& r = j[0].at("cameras")[1];
+  EXPECT_EQ(r.at("camera_id"), 2);
+  EXPECT_EQ(r.at("image_prefix"), "right/");
+  EXPECT_EQ(r.at("rel_tvec"), nlohmann::json({-0.12, 0.0, 0.0}));
+  EXPECT_EQ(r.at("rel_qvec"), nlohmann::json({1.0, 0.0, 0.0, 0.0}));
 }
 
 }  // namespace

@@ -1133,6 +1133,26 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
     }
   }
 
+  // The one COLMAP reader gets back exactly what the export converted (17 significant digits).
+  const ColmapReconstruction converted = ModelToColmapReconstruction(m);
+  const ColmapReconstruction read = ReadColmapModelText(dir);
+  ASSERT_EQ(read.cameras.size(), converted.cameras.size());
+  for (const auto& [id, c] : converted.cameras) EXPECT_EQ(read.cameras.at(id).params, c.params);
+  ASSERT_EQ(read.images.size(), converted.images.size());
+  for (const auto& [id, im] : converted.images) {
+    const ColmapImage& back = read.images.at(id);
+    EXPECT_EQ(back.cam_from_world_q.coeffs(), im.cam_from_world_q.coeffs()) << id;
+    EXPECT_EQ(back.cam_from_world_t, im.cam_from_world_t) << id;
+    EXPECT_EQ(back.points2D, im.points2D) << id;
+    EXPECT_EQ(back.point3D_ids, im.point3D_ids) << id;
+  }
+  ASSERT_EQ(read.points.size(), converted.points.size());
+  for (const auto& [id, p] : converted.points) {
+    EXPECT_EQ(read.points.at(id).xyz, p.xyz) << id;
+    EXPECT_EQ(read.points.at(id).error, p.error) << id;
+    EXPECT_EQ(read.points.at(id).track, p.track) << id;
+  }
+
   // Deterministic: the same model gives the same files.
   const std::string again = TempDir("colmap_again");
   ExportModelColmap(m, again);
