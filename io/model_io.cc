@@ -244,18 +244,10 @@ CameraIntrinsics CameraIntrinsicsFromJson(const Node& n) {
   return c;
 }
 
-Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::string& source) {
-  const Node p(root, "", source);
-  Model m;
-  m.name = p["name"].String();
-
-  const Node features = p["features"];
-  m.features.detector = features["detector"].String();
-  m.features.descriptor = features["descriptor"].String();
-  m.features.parameters = features["parameters"].Object();
-
-  // Points: every blob size follows from the count and is checked before unpacking.
-  const Node points = p["points"];
+// Points: every blob size follows from the count and is checked before unpacking. Returns the
+// number of points.
+uint64_t DecodePoints(const Node& points, uint64_t payload_bytes, Model* out) {
+  Model& m = *out;
   const uint64_t n = points["count"].Count(12, payload_bytes);
   const Binary& xyz = points["xyz_in_object"].Bytes(12 * n);
   const Binary& rgb = points["rgb"].Bytes(3 * n);
@@ -270,7 +262,11 @@ Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::strin
   }
   m.observation_counts = UnpackU32(counts);
 
-  const Node desc = p["descriptors"];
+  return n;
+}
+
+void DecodeDescriptors(const Node& desc, uint64_t n, Model* out) {
+  Model& m = *out;
   const std::string type = desc["type"].String();
   if (type != "uint8" && type != "float32")
     desc["type"].Fail("is '" + type + "', expected uint8 or float32");
@@ -297,6 +293,75 @@ Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::strin
                          std::to_string(n) + " points");
     }
   }
+}
+
+void DecodeGrasps(const Node& grasps, Model* out) {
+  if (grasps.ArraySize() > Model::kMaxGrasps) {
+    grasps.Fail("has " + std::to_string(grasps.ArraySize()) + " grasps, at most " +
+                std::to_string(Model::kMaxGrasps));
+  }
+  for (size_t i = 0; i < grasps.ArraySize(); ++i) {
+    const Node g = grasps[i];
+    Grasp grasp;
+    grasp.name = g["name"].String();
+    grasp.position_in_object = g["position_in_object"].Vec3();
+    grasp.approach_in_object = g["approach_in_object"].Vec3();
+    grasp.closing_in_object = g["closing_in_object"].Vec3();
+    grasp.opening_width_m = g["opening_width_m"].Double();
+    grasp.approach_distance_m = g["approach_distance_m"].Double();
+    grasp.quality = g["quality"].Double();
+    out->grasps.push_back(std::move(grasp));
+  }
+}
+
+void DecodeViews(const Node& views, Model* out) {
+  if (views.ArraySize() > Model::kMaxViews) {
+    views.Fail("has " + std::to_string(views.ArraySize()) + " views, at most " +
+               std::to_string(Model::kMaxViews));
+  }
+  for (size_t i = 0; i < views.ArraySize(); ++i) {
+    const Node v = views[i];
+    ModelingView view;
+    view.name = v["name"].String();
+    view.left_image = v["left_image"].String(Model::kMaxPathBytes);
+    view.right_image = v["right_image"].String(Model::kMaxPathBytes);
+    view.cam_from_object = v["cam_from_object"].Pose3x4();
+    view.num_observations = Int32(v["num_observations"]);
+    view.mean_reprojection_error_px = v["mean_reprojection_error_px"].Double();
+    out->views.push_back(std::move(view));
+  }
+}
+
+void DecodeObservations(const Node& obs, uint64_t payload_bytes, Model* out) {
+  const uint64_t count = obs["count"].Count(17, payload_bytes);
+  const Binary& point = obs["point"].Bytes(4 * count);
+  const Binary& view = obs["view"].Bytes(4 * count);
+  const Binary& cam = obs["camera"].Bytes(count);
+  const Binary& xy = obs["xy"].Bytes(8 * count);
+  out->observations.resize(count);
+  for (size_t i = 0; i < count; ++i) {
+    Observation& o = out->observations[i];
+    o.point = GetU32(point.data() + 4 * i);
+    o.view = GetU32(view.data() + 4 * i);
+    o.camera = cam[i];
+    o.x = GetF32(xy.data() + 8 * i);
+    o.y = GetF32(xy.data() + 8 * i + 4);
+  }
+}
+
+Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::string& source) {
+  const Node p(root, "", source);
+  Model m;
+  m.name = p["name"].String();
+
+  const Node features = p["features"];
+  m.features.detector = features["detector"].String();
+  m.features.descriptor = features["descriptor"].String();
+  m.features.parameters = features["parameters"].Object();
+
+  const uint64_t n = DecodePoints(p["points"], payload_bytes, &m);
+
+  DecodeDescriptors(p["descriptors"], n, &m);
 
   const Node camera = p["camera"];
   m.camera.width = ImageSize(camera["width"]);
@@ -325,60 +390,9 @@ Model DecodePayloadV1(const json& root, uint64_t payload_bytes, const std::strin
   m.bbox_min_in_object = p["bbox_in_object"]["min"].Vec3();
   m.bbox_max_in_object = p["bbox_in_object"]["max"].Vec3();
 
-  if (p.Has("grasps")) {
-    const Node grasps = p["grasps"];
-    if (grasps.ArraySize() > Model::kMaxGrasps) {
-      grasps.Fail("has " + std::to_string(grasps.ArraySize()) + " grasps, at most " +
-                  std::to_string(Model::kMaxGrasps));
-    }
-    for (size_t i = 0; i < grasps.ArraySize(); ++i) {
-      const Node g = grasps[i];
-      Grasp grasp;
-      grasp.name = g["name"].String();
-      grasp.position_in_object = g["position_in_object"].Vec3();
-      grasp.approach_in_object = g["approach_in_object"].Vec3();
-      grasp.closing_in_object = g["closing_in_object"].Vec3();
-      grasp.opening_width_m = g["opening_width_m"].Double();
-      grasp.approach_distance_m = g["approach_distance_m"].Double();
-      grasp.quality = g["quality"].Double();
-      m.grasps.push_back(std::move(grasp));
-    }
-  }
-  if (p.Has("views")) {
-    const Node views = p["views"];
-    if (views.ArraySize() > Model::kMaxViews) {
-      views.Fail("has " + std::to_string(views.ArraySize()) + " views, at most " +
-                 std::to_string(Model::kMaxViews));
-    }
-    for (size_t i = 0; i < views.ArraySize(); ++i) {
-      const Node v = views[i];
-      ModelingView view;
-      view.name = v["name"].String();
-      view.left_image = v["left_image"].String(Model::kMaxPathBytes);
-      view.right_image = v["right_image"].String(Model::kMaxPathBytes);
-      view.cam_from_object = v["cam_from_object"].Pose3x4();
-      view.num_observations = Int32(v["num_observations"]);
-      view.mean_reprojection_error_px = v["mean_reprojection_error_px"].Double();
-      m.views.push_back(std::move(view));
-    }
-  }
-  if (p.Has("observations")) {
-    const Node obs = p["observations"];
-    const uint64_t count = obs["count"].Count(17, payload_bytes);
-    const Binary& point = obs["point"].Bytes(4 * count);
-    const Binary& view = obs["view"].Bytes(4 * count);
-    const Binary& cam = obs["camera"].Bytes(count);
-    const Binary& xy = obs["xy"].Bytes(8 * count);
-    m.observations.resize(count);
-    for (size_t i = 0; i < count; ++i) {
-      Observation& o = m.observations[i];
-      o.point = GetU32(point.data() + 4 * i);
-      o.view = GetU32(view.data() + 4 * i);
-      o.camera = cam[i];
-      o.x = GetF32(xy.data() + 8 * i);
-      o.y = GetF32(xy.data() + 8 * i + 4);
-    }
-  }
+  if (p.Has("grasps")) DecodeGrasps(p["grasps"], &m);
+  if (p.Has("views")) DecodeViews(p["views"], &m);
+  if (p.Has("observations")) DecodeObservations(p["observations"], payload_bytes, &m);
   if (p.Has("statistics")) m.statistics = p["statistics"].Object();
   if (p.Has("build_options")) m.build_options = p["build_options"].Object();
   if (p.Has("provenance")) {
