@@ -1,13 +1,15 @@
-// COLMAP model files and databases: round trips, COLMAP's conventions, and clear errors.
-#include "modeling/colmap_io.h"
+// COLMAP model files: round trips, COLMAP's conventions, and clear errors.
+#include "io/colmap_io.h"
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <iterator>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "io/error.h"
-#include "modeling/colmap_database.h"
 
 namespace aerograsp {
 namespace {
@@ -44,7 +46,7 @@ ColmapReconstruction SmallModel() {
     im.id = id;
     im.camera_id = 1;
     im.name = "left/00000" + std::to_string(id) + ".png";
-    Rigid3 T = Rigid3::Identity();
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() =
         Eigen::AngleAxisd(0.1 * id, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
     T.translation() = Eigen::Vector3d(0.1 * id, -0.2, 1.0 / 3.0);
@@ -135,43 +137,42 @@ TEST(ColmapIo, TruncatedBinaryIsRefused) {
   EXPECT_NE(msg.find("does not fit"), std::string::npos) << msg;
 }
 
-TEST(ColmapDatabase, PairIdsMatchesAndKeypointsAsColmapStoresThem) {
-  const std::string path = Fresh("db") + "/database.db";
-  EXPECT_EQ(ColmapDatabase::PairId(3, 7), 3ull * 2147483647ull + 7ull);
-  EXPECT_EQ(ColmapDatabase::PairId(7, 3), ColmapDatabase::PairId(3, 7));
-  {
-    ColmapDatabase db(path);
-    EXPECT_EQ(db.AddCamera(1, 640, 480, {500, 500, 320.5, 240.5}, true), 1u);
-    EXPECT_EQ(db.AddImage("left/a.png", 1, 5), 5u);
-    EXPECT_EQ(db.AddImage("left/b.png", 1, 9), 9u);
-    db.SetKeypoints(5, {{1.5f, 2.5f}, {3.25f, 4.75f}});
-    // Given as (9, 5): stored under (5, 9) with the columns swapped.
-    db.SetMatches(9, 5, {{0, 1}, {2, 3}});
-    db.SetTwoViewGeometry(9, 5, {{0, 1}}, ColmapDatabase::kCalibrated, Eigen::Matrix3d::Identity(),
-                          Eigen::Matrix3d::Identity(), Eigen::Matrix3d::Identity(),
-                          Eigen::Vector4d(1, 0, 0, 0), Eigen::Vector3d(1, 0, 0));
-    EXPECT_FALSE(fs::exists(path)) << "only Finish() puts the database in place";
-    db.Finish();
-  }
-  EXPECT_EQ(ColmapDatabase::CountRows(path, "images"), 2);
-  const auto kp = ColmapDatabase::ReadKeypoints(path, 5);
-  ASSERT_EQ(kp.size(), 2u);
-  EXPECT_EQ(kp[1], Eigen::Vector2f(3.25f, 4.75f));
-  const auto m = ColmapDatabase::ReadMatches(path, 5, 9, false);
-  ASSERT_EQ(m.size(), 2u);
-  EXPECT_EQ(m[0], std::make_pair(1u, 0u));
-  EXPECT_EQ(m[1], std::make_pair(3u, 2u));
-  EXPECT_EQ(ColmapDatabase::ReadMatches(path, 5, 9, true).size(), 1u);
+// The header lines' means and every number that is not a short fraction need all 17 digits.
+TEST(ColmapIo, TextHasSeventeenSignificantDigits) {
+  const std::string dir = Fresh("digits");
+  ColmapReconstruction m = SmallModel();
+  m.points.at(7).error = 0.1;
+  WriteColmapModelText(m, dir);
+  std::ifstream in(dir + "/points3D.txt");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find(" 0.66666666666666663 "), std::string::npos) << text;  // 2/3
+  EXPECT_NE(text.find(" 0.10000000000000001 "), std::string::npos) << text;  // 0.1
+  EXPECT_EQ(ReadColmapModel(dir).points.at(7).error, 0.1);
 }
 
-TEST(ColmapDatabase, UnfinishedDatabaseLeavesNothing) {
-  const std::string path = Fresh("db_abandoned") + "/database.db";
-  {
-    ColmapDatabase db(path);
-    db.AddCamera(1, 640, 480, {500, 500, 320.5, 240.5}, true);
-  }
-  EXPECT_FALSE(fs::exists(path));
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
+TEST(ColmapIo, RigConfigIsColmapsJson) {
+  const std::string path = Fresh("rig") + "/rig.json";
+  ColmapRig rig;
+  rig.ref_camera_id = 1;
+  ColmapRigCamera left, right;
+  left.camera_id = 1;
+  left.image_prefix = "left/";
+  right.camera_id = 2;
+  right.image_prefix = "right/";
+  right.rel_t = Eigen::Vector3d(-0.12, 0, 0);
+  rig.cameras = {left, right};
+  WriteColmapRigConfig({rig}, path);
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0].at("ref_camera_id"), 1);
+  ASSERT_EQ(j[0].at("cameras").size(), 2u);
+  const nlohmann::json& r = j[0].at("cameras")[1];
+  EXPECT_EQ(r.at("camera_id"), 2);
+  EXPECT_EQ(r.at("image_prefix"), "right/");
+  EXPECT_EQ(r.at("rel_tvec"), nlohmann::json({-0.12, 0.0, 0.0}));
+  EXPECT_EQ(r.at("rel_qvec"), nlohmann::json({1.0, 0.0, 0.0, 0.0}));
 }
 
 }  // namespace
