@@ -36,7 +36,8 @@ install(FILES
 install(FILES modeling/features/features.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/features COMPONENT runtime)
 install(FILES
-    modeling/runtime/annotate.h modeling/runtime/arm.h modeling/runtime/detector.h
+    modeling/runtime/annotate.h modeling/runtime/arm.h modeling/runtime/detection_json.h
+    modeling/runtime/detector.h modeling/runtime/detector_options.h
     modeling/runtime/pose_filter.h modeling/runtime/ros_json.h
     modeling/runtime/stereo_features.h modeling/runtime/stream_detector.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/runtime COMPONENT runtime)

@@ -2,8 +2,15 @@
 aerograsp_add_library(NAME aerograsp_runtime
   SRCS
     stereo_features.cc
+    hamming.cc
     arm.cc
     detector.cc
+    detector_options.cc
+    detect_model.cc
+    one_camera.cc
+    pose_solvers.cc
+    search_window.cc
+    detection_json.cc
     stream_detector.cc
     pose_filter.cc
     annotate.cc
@@ -12,6 +19,11 @@ aerograsp_add_library(NAME aerograsp_runtime
 )
 
 aerograsp_add_test(NAME runtime_arm_test SRCS arm_test.cc LINK aerograsp_runtime)
+# The detector's units (sub-second): pose solvers, the Hamming matcher, the search window.
+aerograsp_add_test(NAME runtime_pose_solvers_test SRCS pose_solvers_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_hamming_test SRCS hamming_test.cc LINK aerograsp_runtime)
+aerograsp_add_test(NAME runtime_search_window_test SRCS search_window_test.cc
+  LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_ros_json_test SRCS ros_json_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_annotate_test SRCS annotate_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_stereo_features_test SRCS stereo_features_test.cc

@@ -9,6 +9,7 @@
 #include "io/error.h"
 #include "io/options.h"
 #include "io/progress.h"
+#include "modeling/runtime/hamming.h"
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -157,37 +158,6 @@ void StereoMatchOptions::Register(OptionRegistry* r) {
   r->Add("stereo.mutual", &mutual, "Keep only mutual best left/right matches");
   r->Add("stereo.subpixel", &subpixel,
          "Refine integer keypoint positions (FAST/ORB/GFTT/BRISK) to sub-pixel");
-}
-
-namespace {
-
-inline int HammingWords(const uint8_t* a, const uint8_t* b, int bytes) {
-  int d = 0;
-  int i = 0;
-  for (; i + 8 <= bytes; i += 8) {
-    uint64_t x, y;
-    std::memcpy(&x, a + i, 8);
-    std::memcpy(&y, b + i, 8);
-    d += __builtin_popcountll(x ^ y);
-  }
-  for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
-  return d;
-}
-
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-__attribute__((target("popcnt"))) int HammingPopcnt(const uint8_t* a, const uint8_t* b, int bytes) {
-  return HammingWords(a, b, bytes);
-}
-const bool kHasPopcnt = cv::checkHardwareSupport(CV_CPU_POPCNT);
-#endif
-
-}  // namespace
-
-int HammingDistance(const uint8_t* a, const uint8_t* b, int bytes) {
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-  if (kHasPopcnt) return HammingPopcnt(a, b, bytes);
-#endif
-  return HammingWords(a, b, bytes);
 }
 
 void ExtractBoth(const FeatureExtractor& extractor, const cv::Mat& left, const cv::Rect& left_roi,

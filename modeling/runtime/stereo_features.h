@@ -115,7 +115,8 @@ void ExtractBoth(const FeatureExtractor& extractor, const cv::Mat& left, const c
 double DescriptorDistance(const cv::Mat& a, const cv::Mat& b, int norm_type);
 
 // Hamming distance of two binary descriptors of `bytes` bytes (hardware popcount where the CPU
-// has one; the same bits as cv::norm(NORM_HAMMING), without its per-call cost).
+// has one; the same bits as cv::norm(NORM_HAMMING), without its per-call cost). Defined with the
+// detector's brute-force matcher in hamming.cc.
 int HammingDistance(const uint8_t* a, const uint8_t* b, int bytes);
 
 }  // namespace aerograsp
