@@ -194,10 +194,14 @@ cv::FileNode Required(const cv::FileNode& parent, const std::string& key,
 
 // All numbers of a node: an !!opencv-matrix, a sequence, a sequence of sequences, a
 // {rows, cols, data} map (EuRoC) or a single number.
-std::vector<double> Numbers(const cv::FileNode& n, const std::string& what) {
+std::vector<double> Numbers(const cv::FileNode& n, const std::string& what, int depth = 0) {
+  // A matrix is at most a map holding a sequence of sequences; deeper nesting is not a matrix
+  // (and would recurse without bound: fuzz_calibration overflowed the stack).
+  if (depth > 3) throw Error(what + " nests sequences or maps more than 3 levels deep");
   std::vector<double> out;
   try {
-    if (n.isMap() && !n["data"].empty() && n["dt"].empty()) return Numbers(n["data"], what);
+    if (n.isMap() && !n["data"].empty() && n["dt"].empty())
+      return Numbers(n["data"], what, depth + 1);
     if (n.isMap()) {
       // OpenCV allocates rows x cols x channels before reading the data: a few bytes announcing a
       // huge matrix must not allocate gigabytes.
@@ -222,7 +226,7 @@ std::vector<double> Numbers(const cv::FileNode& n, const std::string& what) {
     }
     if (n.isSeq()) {
       for (const cv::FileNode& e : n) {
-        const std::vector<double> v = Numbers(e, what);
+        const std::vector<double> v = Numbers(e, what, depth + 1);
         out.insert(out.end(), v.begin(), v.end());
       }
       return out;

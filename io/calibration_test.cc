@@ -363,6 +363,14 @@ TEST(CalibrationReaders, RejectLinesBelowTheFirstKeysIndentation) {
               {"docs.yaml", "a second YAML document starts at line 2"});
   ExpectError([&] { ReadCalibrationYaml(dir.Write("dash.yaml", "----x\n\n- 1\n-")); },
               {"dash.yaml", "line 1 starts with '---' but is not a document marker"});
+  // Nesting without bound overflowed the stack (fuzz_calibration).
+  ExpectError(
+      [&] {
+        ReadCalibrationYaml(dir.Write(
+            "deep.yaml", "image_width: 640\nimage_height: 480\nM1: " + std::string(20, '[') + "1" +
+                             std::string(20, ']') + "\n"));
+      },
+      {"deep.yaml", "M1 nests sequences or maps more than 3 levels deep"});
   const std::string ended =
       dir.Write("ended.yaml", "%YAML:1.0\n---\nT_BS:\n  cols: 4\n...\n# end\n");
   try {  // A document end marker with only comments after it is fine.
