@@ -129,6 +129,7 @@ void ModelScene::SetModel(const Model& model) {
   static_cast<vtkPolyDataMapper*>(points_actor_->GetMapper())->SetInputData(points_data_);
   image_colors_ = model.colors;
   observation_counts_ = model.observation_counts;
+  point_sigma_m_ = model.point_sigma_m;
   num_points_ = static_cast<int>(model.num_points());
   UpdateColors();
   renderer_->AddActor(points_actor_);
@@ -327,6 +328,16 @@ void ModelScene::UpdateColors() {
   colors->SetName("colors");
   uint32_t max_count = 1;
   for (uint32_t c : observation_counts_) max_count = std::max(max_count, c);
+  // The precision colouring spans 0 .. the 95th percentile of sigma (a few uncertain points do
+  // not wash out the rest).
+  double max_sigma_mm = 1;
+  if (!point_sigma_m_.empty()) {
+    std::vector<float> sorted = point_sigma_m_;
+    const size_t k = std::min(sorted.size() - 1, sorted.size() * 95 / 100);
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+    max_sigma_mm = std::max(0.01, 1000.0 * sorted[k]);
+  }
+  const bool by_sigma = coloring_ == PointColoring::kPrecision;
   for (int i = 0; i < num_points_; ++i) {
     std::array<uint8_t, 3> c = {200, 200, 200};
     if (coloring_ == PointColoring::kImage && i < static_cast<int>(image_colors_.size())) {
@@ -334,22 +345,31 @@ void ModelScene::UpdateColors() {
     } else if (coloring_ == PointColoring::kObservations &&
                i < static_cast<int>(observation_counts_.size())) {
       c = CountColor(static_cast<double>(observation_counts_[i]) / max_count);
+    } else if (by_sigma && i < static_cast<int>(point_sigma_m_.size())) {
+      c = CountColor(1000.0 * point_sigma_m_[i] / max_sigma_mm);
     }
     colors->InsertNextTypedTuple(c.data());
   }
   points_data_->GetPointData()->SetScalars(colors);
   points_data_->Modified();
-  // The legend of the count colouring: the same colours over 1..max_count views.
+  // The legend: the same colours over 1..max_count views, or over 0..max_sigma_mm.
   auto table = vtkSmartPointer<vtkLookupTable>::New();
   table->SetNumberOfTableValues(64);
-  table->SetRange(1, std::max<uint32_t>(2, max_count));
+  if (by_sigma) {
+    table->SetRange(0, max_sigma_mm);
+  } else {
+    table->SetRange(1, std::max<uint32_t>(2, max_count));
+  }
   for (int k = 0; k < 64; ++k) {
-    const std::array<uint8_t, 3> c = CountColor((1 + k * (max_count - 1) / 63.0) / max_count);
+    const std::array<uint8_t, 3> c =
+        by_sigma ? CountColor(k / 63.0) : CountColor((1 + k * (max_count - 1) / 63.0) / max_count);
     table->SetTableValue(k, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
   }
   table->Build();
   observation_legend_->SetLookupTable(table);
-  const bool legend = coloring_ == PointColoring::kObservations && num_points_ > 0;
+  observation_legend_->SetTitle(by_sigma ? "sigma, mm" : "views per point");
+  const bool legend = num_points_ > 0 && (coloring_ == PointColoring::kObservations ||
+                                          (by_sigma && !point_sigma_m_.empty()));
   observation_legend_->SetVisibility(legend);
   if (legend && !renderer_->HasViewProp(observation_legend_)) {
     renderer_->AddViewProp(observation_legend_);

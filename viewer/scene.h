@@ -50,7 +50,9 @@ class vtkScalarBarActor;
 
 namespace aerograsp {
 
-enum class PointColoring { kImage, kObservations };
+// kPrecision: by each point's position standard deviation (Model::point_sigma_m), blue (precise)
+// to red (at or beyond the model's 95th percentile); grey where the model has none.
+enum class PointColoring { kImage, kObservations, kPrecision };
 
 class ModelScene {
  public:
@@ -94,7 +96,8 @@ class ModelScene {
   const ScaleBar& scale_bar() const { return *scale_bar_; }
   // Side of the support plane's grid cells, m (a round size; 0 before a model).
   double grid_cell_m() const { return grid_cell_m_; }
-  // The observation-count legend, shown with PointColoring::kObservations only.
+  // The legend of the count or precision colouring (title and range follow the colouring),
+  // hidden with PointColoring::kImage.
   vtkScalarBarActor* observation_legend() const;
   // The two colours of the background gradient (bottom, top), RGB 0..1.
   static std::array<double, 3> BackgroundBottom();
@@ -140,6 +143,7 @@ class ModelScene {
 
   std::vector<std::array<uint8_t, 3>> image_colors_;
   std::vector<uint32_t> observation_counts_;
+  std::vector<float> point_sigma_m_;
   std::vector<Eigen::Matrix4d> cam_from_object_;
   PinholeCamera camera_;
   Eigen::Vector3d bbox_min_ = Eigen::Vector3d::Zero(), bbox_max_ = Eigen::Vector3d::Zero();

@@ -63,6 +63,7 @@ Model SmallModel() {
     }
     m.colors.push_back({uint8_t(i % 255), 100, 200});
     m.observation_counts.push_back(1 + i % 7);
+    m.point_sigma_m.push_back(0.0001f * static_cast<float>(1 + i % 20));  // 0.1 .. 2 mm.
   }
   m.bbox_min_in_object = {-0.08, -0.05, 0};
   m.bbox_max_in_object = {0.08, 0.05, 0.07};
@@ -409,6 +410,12 @@ TEST(ModelScene, ResetFramesTheObjectWithAScaleBarInMillimetres) {
   scene.SetColoring(PointColoring::kObservations);
   EXPECT_TRUE(scene.observation_legend()->GetVisibility());
   EXPECT_DOUBLE_EQ(scene.observation_legend()->GetLookupTable()->GetRange()[1], 7);
+  window->Render();
+  // The precision colouring: its legend spans 0 .. the 95th percentile of sigma, in mm.
+  scene.SetColoring(PointColoring::kPrecision);
+  EXPECT_TRUE(scene.observation_legend()->GetVisibility());
+  EXPECT_STREQ(scene.observation_legend()->GetTitle(), "sigma, mm");
+  EXPECT_NEAR(scene.observation_legend()->GetLookupTable()->GetRange()[1], 2.0, 1e-4);
   window->Render();
   scene.SetColoring(PointColoring::kImage);
   EXPECT_FALSE(scene.observation_legend()->GetVisibility());

@@ -552,6 +552,16 @@ PYBIND11_MODULE(_aerograsp, m) {
           },
           "Observations per point, (N,) uint32.")
       .def_property_readonly(
+          "point_sigma_m",
+          [](py::object self) {
+            const Model& model = self.cast<const Model&>();
+            return View(model.point_sigma_m.data(),
+                        {static_cast<py::ssize_t>(model.point_sigma_m.size())}, {sizeof(float)},
+                        self);
+          },
+          "Each point's largest position standard deviation, (N,) float32 metres (empty for "
+          "models built before it was stored).")
+      .def_property_readonly(
           "descriptors", [](const Model& model) { return MatToArray(model.descriptors, false); },
           "Descriptors, one per row: (M, bytes) uint8 for binary types, (M, n) float32 otherwise "
           "(a read-only view).")

@@ -79,10 +79,14 @@ void ViewPanel::AddToolbar(QToolBar* bar) {
                  })
       ->setToolTip("Look at the whole model again from the front, above");
   auto* coloring = new QComboBox(bar);
-  coloring->addItems({"image colour", "observation count"});
-  coloring->setToolTip("Colour the model points by their image colour or by observation count");
+  coloring->addItems({"image colour", "observation count", "precision (sigma)"});
+  coloring->setToolTip(
+      "Colour the model points by their image colour, by observation count, or by their position "
+      "standard deviation (blue precise, red uncertain)");
   connect(coloring, QOverload<int>::of(&QComboBox::currentIndexChanged), this, [this](int i) {
-    scene_->SetColoring(i == 0 ? PointColoring::kImage : PointColoring::kObservations);
+    scene_->SetColoring(i == 0   ? PointColoring::kImage
+                        : i == 1 ? PointColoring::kObservations
+                                 : PointColoring::kPrecision);
     RenderView();
   });
   bar->addWidget(coloring);

@@ -83,6 +83,10 @@ class Model:
     def observation_counts(self) -> npt.NDArray[np.uint32]:
         """Observations per point, (N,) uint32."""
     @property
+    def point_sigma_m(self) -> npt.NDArray[np.float32]:
+        """Each point's largest position standard deviation, (N,) float32 metres (empty for
+        models built before it was stored)."""
+    @property
     def descriptors(self) -> np.ndarray:
         """(M, bytes) uint8 for binary descriptors, (M, n) float32 otherwise."""
     @property

@@ -17,6 +17,11 @@ def test_model_arrays(model):
     assert model.feature_type == "orb+orb"
     assert model.name == "box"
     assert not model.points.flags.writeable  # A view of the model, not a copy.
+    # Each point's position standard deviation: a fraction of a millimetre to a few.
+    assert model.point_sigma_m.shape == (n,) and model.point_sigma_m.dtype == np.float32
+    assert 0.0002 < np.median(model.point_sigma_m) < 0.003
+    assert model.quality["point_sigma_mm"]["median"] == pytest.approx(
+        1000 * np.median(model.point_sigma_m), rel=0.05)
     # The rendered box is 160 x 100 x 70 mm.
     lo, hi = model.bbox
     assert np.allclose(1000 * (hi - lo), [160, 100, 70], atol=15), 1000 * (hi - lo)
