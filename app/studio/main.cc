@@ -4,6 +4,7 @@
 //   aerograsp-studio --screenshot OUT.png [CAPTURE|MODEL]   renders the window to OUT.png and exits
 // View flags (also for the screenshot):
 //   --show-coverage   switch the quality report's coverage sphere on (off by default)
+//   --coloring C      colour the points by image (default), observations or precision
 //   --view-only       hide the tabs on the right: the 3D view and its quality panel fill the window
 //   --size WxH        the window's size in pixels (default 1500x900)
 //   --zoom F          after opening, magnify the 3D view's reset view by F (> 1 is closer)
@@ -36,6 +37,9 @@ int main(int argc, char** argv) {
   QCommandLineOption show_coverage("show-coverage",
                                    "Show the quality report's coverage sphere around the model.");
   parser.addOption(show_coverage);
+  QCommandLineOption coloring(
+      "coloring", "Colour the points by image (default), observations or precision (sigma).", "C");
+  parser.addOption(coloring);
   QCommandLineOption view_only("view-only", "Hide the tabs: the 3D view fills the window.");
   parser.addOption(view_only);
   QCommandLineOption size("size", "Window size in pixels (default 1500x900).", "WxH");
@@ -65,6 +69,16 @@ int main(int argc, char** argv) {
   }
   if (parser.isSet(view_only)) window.tabs()->hide();
   if (parser.isSet(show_coverage)) window.SetShowCoverage(true);
+  if (parser.isSet(coloring)) {
+    const QStringList names = {"image", "observations", "precision"};
+    const int index = static_cast<int>(names.indexOf(parser.value(coloring)));
+    if (index < 0) {
+      std::fprintf(stderr, "error: --coloring wants image, observations or precision, got '%s'\n",
+                   parser.value(coloring).toLocal8Bit().constData());
+      return 2;
+    }
+    window.SetColoring(index);
+  }
   window.show();
   const QStringList args = parser.positionalArguments();
   if (!args.isEmpty()) {

@@ -847,6 +847,11 @@ TEST(Studio, CoverageSphereAndQualityPanel) {
   w.SetShowCoverage(false);
   EXPECT_FALSE(w.coverage_action()->isChecked());
   EXPECT_FALSE(w.scene()->coverage_visible());
+  // The toolbar's colouring (and --coloring): image, observation count, precision.
+  w.SetColoring(2);
+  EXPECT_EQ(w.scene()->coloring(), PointColoring::kPrecision);
+  w.SetColoring(0);
+  EXPECT_EQ(w.scene()->coloring(), PointColoring::kImage);
 }
 
 TEST(Studio, SuggestAndAcceptAGrasp) {

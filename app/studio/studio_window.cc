@@ -602,6 +602,8 @@ bool StudioWindow::CropEdit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi
   return view_panel_->CropEdit(lo, hi, error);
 }
 void StudioWindow::SetShowCoverage(bool on) { view_panel_->SetShowCoverage(on); }
+
+void StudioWindow::SetColoring(int index) { view_panel_->SetColoring(index); }
 QAction* StudioWindow::coverage_action() const { return view_panel_->coverage_action(); }
 QLabel* StudioWindow::quality_panel() const { return view_panel_->quality_panel(); }
 bool StudioWindow::AddGraspEdit(const Grasp& grasp, QString* error) {

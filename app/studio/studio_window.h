@@ -177,6 +177,8 @@ class StudioWindow : public QMainWindow {
   bool CropEdit(const Eigen::Vector3d& min_in_object, const Eigen::Vector3d& max_in_object,
                 QString* error);
   void SetShowCoverage(bool on);
+  // The 3D view's point colouring: 0 image colour, 1 observation count, 2 precision (sigma).
+  void SetColoring(int index);
   QAction* coverage_action() const;
   QLabel* quality_panel() const;
   bool AddGraspEdit(const Grasp& grasp, QString* error);

@@ -78,7 +78,7 @@ void ViewPanel::AddToolbar(QToolBar* bar) {
                    RenderView();
                  })
       ->setToolTip("Look at the whole model again from the front, above");
-  auto* coloring = new QComboBox(bar);
+  auto* coloring = coloring_ = new QComboBox(bar);
   coloring->addItems({"image colour", "observation count", "precision (sigma)"});
   coloring->setToolTip(
       "Colour the model points by their image colour, by observation count, or by their position "
@@ -185,6 +185,8 @@ void ViewPanel::SetShowCoverage(bool on) {
     scene_->SetShowCoverage(on);
   }
 }
+
+void ViewPanel::SetColoring(int index) { coloring_->setCurrentIndex(index); }
 
 void ViewPanel::UpdateQualityPanel() {
   if (!window_->has_model()) {

@@ -22,6 +22,7 @@
 #include "io/model.h"
 
 class QAction;
+class QComboBox;
 class QLabel;
 class QToolBar;
 class QVTKOpenGLNativeWidget;
@@ -58,6 +59,8 @@ class ViewPanel : public QWidget {
                 QString* error);
 
   void SetShowCoverage(bool on);
+  // 0 image colour, 1 observation count, 2 precision (as the toolbar's box).
+  void SetColoring(int index);
   QAction* coverage_action() const { return coverage_action_; }
   QLabel* quality_panel() const { return quality_panel_; }
   void UpdateQualityPanel();
@@ -83,6 +86,7 @@ class ViewPanel : public QWidget {
   QAction* apply_crop_action_ = nullptr;
   QAction* orient_action_ = nullptr;
   QAction* coverage_action_ = nullptr;
+  QComboBox* coloring_ = nullptr;
   QAction* cameras_action_ = nullptr;
   QAction* plane_action_ = nullptr;
   QPoint press_pos_;
