@@ -16,6 +16,7 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/text.h"
 
 namespace aerograsp {
 namespace {
@@ -309,11 +310,6 @@ cv::Matx44d InverseRigid(const cv::Matx44d& m) {
   const cv::Vec3d t = -(rt * TranslationOf(m));
   return {rt(0, 0), rt(0, 1), rt(0, 2), t[0], rt(1, 0), rt(1, 1), rt(1, 2), t[1],
           rt(2, 0), rt(2, 1), rt(2, 2), t[2], 0,        0,        0,        1};
-}
-
-std::string Lower(std::string s) {
-  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return s;
 }
 
 std::string Trim(const std::string& s) {

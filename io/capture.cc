@@ -20,16 +20,12 @@
 #include "io/ros1_bag.h"
 #include "io/ros2_bag.h"
 #include "io/ros_bag.h"
+#include "io/text.h"
 
 namespace aerograsp {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Lower(std::string s) {
-  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return s;
-}
 
 bool HasExtension(const fs::path& p, std::initializer_list<const char*> extensions) {
   const std::string ext = Lower(p.extension().string());

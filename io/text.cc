@@ -1,5 +1,6 @@
 #include "io/text.h"
 
+#include <cctype>
 #include <cstdint>
 #include <cstdio>
 
@@ -98,6 +99,11 @@ std::string EscapeControl(const std::string& text) {
 std::string ForMessage(const std::string& text, size_t max_bytes) {
   if (text.size() <= max_bytes) return EscapeControl(text);
   return EscapeControl(text.substr(0, max_bytes)) + "...";
+}
+
+std::string Lower(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
 }
 
 }  // namespace aerograsp

@@ -8,6 +8,7 @@
 //   bell, recolour or retitle a terminal, or split a line.
 // - EscapeControl: the text safe to print, for output of text the checks never saw.
 // - ForMessage: escaped and shortened, for quoting untrusted text inside an error message.
+// - Lower: ASCII lower case, for file extensions, keywords and names compared without case.
 #pragma once
 
 #include <cstddef>
@@ -29,5 +30,9 @@ std::string EscapeControl(const std::string& text);
 
 // EscapeControl(text), cut after `max_bytes` input bytes with "..." appended.
 std::string ForMessage(const std::string& text, size_t max_bytes = 64);
+
+// `s` with every character lowered by std::tolower (in the "C" locale: A-Z only; other bytes,
+// UTF-8 included, unchanged).
+std::string Lower(std::string s);
 
 }  // namespace aerograsp
