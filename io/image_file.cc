@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "io/error.h"
 
@@ -111,6 +112,13 @@ cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& wha
   }
   if (image.empty()) throw Error(path + ": unreadable " + what + " (not a valid image file)");
   return image;
+}
+
+cv::Mat Gray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
 }
 
 }  // namespace aerograsp

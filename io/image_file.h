@@ -26,4 +26,8 @@ std::string ImageFileDamage(const std::string& bytes);
 // the kind of file in messages.
 cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& what = "image");
 
+// The image in grey: itself when it has one channel, else converted from BGR (3 channels) or
+// BGRA (4 channels).
+cv::Mat Gray(const cv::Mat& image);
+
 }  // namespace aerograsp

@@ -10,6 +10,7 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/image_file.h"
 #include "io/options.h"
 #include "io/progress.h"
 
@@ -24,13 +25,6 @@ void Remap(const cv::Mat& image, const cv::Mat& map1, const cv::Mat& map2, int w
                 std::to_string(width) + "x" + std::to_string(height));
   }
   cv::remap(image, *rectified, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-}
-
-cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-  return gray;
 }
 
 double Quantile(std::vector<double> v, double q) {

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/error.h"
+#include "io/image_file.h"
 #include "io/options.h"
 #include "io/progress.h"
 #include "modeling/build.h"
@@ -25,13 +26,6 @@ std::array<uint8_t, 3> SampleRgb(const cv::Mat& bgr, const cv::Point2f& p) {
   }
   const cv::Vec3b c = bgr.at<cv::Vec3b>(y, x);
   return {c[2], c[1], c[0]};
-}
-
-cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  return gray;
 }
 
 // A mask rectified like its image: nearest neighbour, outside the source = ignore.

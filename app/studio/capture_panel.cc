@@ -12,6 +12,7 @@
 #include "app/studio/build_panel.h"
 #include "app/studio/studio_common.h"
 #include "app/studio/studio_window.h"
+#include "io/image_file.h"
 #include "io/rectify.h"
 #include "modeling/features/features.h"
 #include "modeling/runtime/stereo_features.h"

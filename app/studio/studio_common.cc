@@ -77,13 +77,6 @@ QImage ToQImage(const cv::Mat& image) {
       .copy();
 }
 
-cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  return gray;
-}
-
 QString Vec3Text(const Eigen::Vector3d& v, double scale, int precision) {
   return QString("%1, %2, %3")
       .arg(scale * v.x(), 0, 'f', precision)

@@ -55,8 +55,6 @@ class ImageView : public QWidget {
 
 // A deep copy of a grey or BGR image.
 QImage ToQImage(const cv::Mat& image);
-// The image in grey (itself when it is grey already).
-cv::Mat Gray(const cv::Mat& image);
 
 // "x, y, z" of `scale` * v with `precision` decimals (scale 1000: metres shown in mm).
 QString Vec3Text(const Eigen::Vector3d& v, double scale, int precision);

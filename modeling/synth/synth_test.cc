@@ -17,6 +17,7 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/image_file.h"
 #include "io/progress.h"
 
 namespace aerograsp {
@@ -64,10 +65,10 @@ std::vector<cv::Point2d> Project(const CameraIntrinsics& intr,
   return uv;
 }
 
-cv::Mat Gray(const cv::Mat& bgr) {
-  cv::Mat g, f;
-  cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
-  g.convertTo(f, CV_32F);
+// Gray (io/image_file.h) as CV_32F.
+cv::Mat GrayFloat(const cv::Mat& image) {
+  cv::Mat f;
+  Gray(image).convertTo(f, CV_32F);
   return f;
 }
 
@@ -220,7 +221,7 @@ TEST(SynthTest, BoxSilhouetteEdgesMatchProjection) {
       const Eigen::Isometry3d cam_from_object =
           cam == 0 ? f.left_from_object : RightFromObject(calib, f.left_from_object);
       const Eigen::Vector3d centre = cam_from_object.inverse().translation();
-      const cv::Mat grad = GradientMagnitude(Gray(cam == 0 ? images.left : images.right));
+      const cv::Mat grad = GradientMagnitude(GrayFloat(cam == 0 ? images.left : images.right));
       for (const BoxEdge& e : BoxEdges()) {
         const Eigen::Vector3d mid = 0.5 * (corners[e.a] + corners[e.b]);
         if (FrontFacing(centre, mid, e.n1) == FrontFacing(centre, mid, e.n2)) continue;
@@ -266,7 +267,7 @@ StereoStats MeasureStereo(const SynthOptions& options) {
     const Eigen::Vector3d cl = f.left_from_object.inverse().translation();
     const Eigen::Vector3d cr = right_from_object.inverse().translation();
     const SynthStereoImages images = renderer.RenderFrame(i);
-    const cv::Mat gl = Gray(images.left), gr = Gray(images.right);
+    const cv::Mat gl = GrayFloat(images.left), gr = GrayFloat(images.right);
     // Points on every face both cameras see, inset from the edges.
     std::vector<Eigen::Vector3d> pts, normals;
     const Eigen::Vector3d h = 0.5 * box.size_m, c = box.Centre();
@@ -512,7 +513,7 @@ TEST(SynthTest, PlainBoxHasNoTexture) {
     const SynthStereoImages img = r.RenderFrame(1);
     cv::Mat mask;
     cv::erode(img.left_labels == kSynthObject, mask, cv::Mat(), cv::Point(-1, -1), 3);
-    const cv::Mat grad = GradientMagnitude(Gray(img.left));
+    const cv::Mat grad = GradientMagnitude(GrayFloat(img.left));
     // Gradient inside the object away from its edges, excluding the few face edges.
     std::vector<double> values;
     for (int y = 0; y < grad.rows; ++y) {
@@ -539,7 +540,7 @@ TEST(SynthTest, CanSilhouetteMatchesProjection) {
   for (size_t i : {0u, 3u}) {
     const SynthFrameTruth& f = renderer.frame(i);
     const Eigen::Vector3d c = f.left_from_object.inverse().translation();
-    const cv::Mat grad = GradientMagnitude(Gray(renderer.RenderFrame(i).left));
+    const cv::Mat grad = GradientMagnitude(GrayFloat(renderer.RenderFrame(i).left));
     // The two vertical lines where the view grazes the cylinder.
     const double rho = std::hypot(c.x(), c.y()), base = std::atan2(c.y(), c.x());
     for (double sign : {-1.0, 1.0}) {
