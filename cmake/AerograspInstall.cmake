@@ -30,8 +30,8 @@ install(TARGETS aerograsp_io aerograsp_features aerograsp_runtime
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 install(FILES
-    io/calibration.h io/capture.h io/colmap_io.h io/error.h io/model.h io/model_export.h
-    io/model_io.h io/options.h io/progress.h io/rectify.h
+    io/calibration.h io/capture.h io/colmap_io.h io/error.h io/matrix.h io/model.h
+    io/model_export.h io/model_io.h io/options.h io/progress.h io/rectify.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/io COMPONENT runtime)
 install(FILES modeling/features/features.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/features COMPONENT runtime)

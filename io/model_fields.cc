@@ -16,14 +16,6 @@ json RowMajor(const Eigen::MatrixXd& m) {
   return a;
 }
 
-Eigen::Matrix3d ToEigen(const cv::Matx33d& m) {
-  Eigen::Matrix3d e;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) e(r, c) = m(r, c);
-  }
-  return e;
-}
-
 json CameraIntrinsicsToJson(const CameraIntrinsics& c) {
   return {{"width", c.width}, {"height", c.height},        {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx},
           {"cy", c.cy},       {"distortion", c.distortion}};

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "io/cbor.h"
+#include "io/matrix.h"
 #include "io/model.h"
 
 namespace aerograsp {
@@ -17,7 +18,6 @@ namespace aerograsp {
 nlohmann::json Vec(const Eigen::Vector3d& v);
 // All entries, row by row.
 nlohmann::json RowMajor(const Eigen::MatrixXd& m);
-Eigen::Matrix3d ToEigen(const cv::Matx33d& m);
 
 nlohmann::json CameraIntrinsicsToJson(const CameraIntrinsics& c);
 nlohmann::json GraspToJson(const Grasp& g);

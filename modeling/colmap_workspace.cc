@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/error.h"
+#include "io/matrix.h"
 #include "io/progress.h"
 #include "modeling/colmap_backend_internal.h"
 #include "modeling/colmap_database.h"
@@ -23,12 +24,6 @@ Rigid3 RightFromLeft(double baseline) {
   Rigid3 T = Rigid3::Identity();
   T.translation() = Eigen::Vector3d(-baseline, 0, 0);
   return T;
-}
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
 }
 
 std::string WithPngExtension(const std::string& name) {
@@ -56,7 +51,7 @@ void AddVerifiedPair(ColmapDatabase* db, uint32_t id1, uint32_t id2,
   const Eigen::Matrix3d R = cam2_from_cam1.linear();
   Eigen::Vector3d t = cam2_from_cam1.translation();
   if (t.norm() > 0) t.normalize();
-  const Eigen::Matrix3d E = Skew(t) * R;
+  const Eigen::Matrix3d E = SkewMatrix(t) * R;
   const Eigen::Matrix3d Kinv = K.inverse();
   const Eigen::Matrix3d F = Kinv.transpose() * E * Kinv;
   const Eigen::Matrix3d H = K * R * Kinv;

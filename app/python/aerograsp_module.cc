@@ -21,6 +21,7 @@
 #include "io/calibration.h"
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/matrix.h"
 #include "io/model.h"
 #include "io/model_export.h"
 #include "io/model_io.h"
@@ -153,13 +154,6 @@ cv::Mat ImageToMat(const py::array& image, const char* what, py::object* keep) {
   *keep = c;
   return cv::Mat(static_cast<int>(c.shape(0)), static_cast<int>(c.shape(1)),
                  image.ndim() == 2 ? CV_8UC1 : CV_8UC3, const_cast<uint8_t*>(c.data()));
-}
-
-Eigen::Matrix3d ToEigen(const cv::Matx33d& m) {
-  Eigen::Matrix3d e;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) e(r, c) = m(r, c);
-  return e;
 }
 
 Eigen::Matrix3d KMatrix(const CameraIntrinsics& c) { return ToEigen(c.K()); }

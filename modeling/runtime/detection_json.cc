@@ -4,14 +4,6 @@
 
 namespace aerograsp {
 
-nlohmann::json MatrixToJson(const Eigen::Matrix4d& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  }
-  return rows;
-}
-
 nlohmann::json DetectionToJson(const Detection& d, const std::string& frame) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   nlohmann::json j;

@@ -55,7 +55,7 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
   d.stereo_options = stereo_options;
   d.arm_options = arm_options;
   d.rectified = RectifiedStereo::Compute(calibration);
-  d.left_from_left_rect = Matrix4FromCv(d.rectified.LeftFromLeftRect());
+  d.left_from_left_rect = ToEigen(d.rectified.LeftFromLeftRect());
   d.arm_from_camera = arm_options.ArmFromCamera();
   d.pinhole = {d.rectified.f, d.rectified.cx, d.rectified.cy, d.rectified.baseline_m};
   d.full = cv::Rect(0, 0, d.rectified.width, d.rectified.height);

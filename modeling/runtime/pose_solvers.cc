@@ -40,25 +40,11 @@ int PnpFlags(const std::string& method) {
   return it->second;
 }
 
-Eigen::Matrix4d Matrix4FromCv(const cv::Matx44d& m) {
-  Eigen::Matrix4d e;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) e(r, c) = m(r, c);
-  }
-  return e;
-}
-
 Eigen::Matrix4d PoseMatrix(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   T.block<3, 3>(0, 0) = R;
   T.block<3, 1>(0, 3) = t;
   return T;
-}
-
-Eigen::Matrix3d SkewMatrix(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d s;
-  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return s;
 }
 
 // Gauss-Newton, the update left-multiplied; stereo pairs as midpoint, row and disparity.

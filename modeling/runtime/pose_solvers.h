@@ -19,6 +19,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "io/matrix.h"
+
 namespace aerograsp {
 
 // The rectified stereo pinhole: focal length f and principal point (cx, cy) of both images, the
@@ -104,9 +106,7 @@ void ToCvPoints(const std::vector<Correspondence>& c, const std::vector<int>& su
 // cam_from_object from OpenCV's rotation (Rodrigues) and translation vectors (CV_64F).
 void PoseFromCv(const cv::Mat& rvec, const cv::Mat& tvec, Eigen::Matrix3d* R, Eigen::Vector3d* t);
 
-// The 4x4 transform of R, t; the matrix of the cross product v x .; a cv::Matx44d as Eigen.
+// The 4x4 transform of R, t (SkewMatrix and ToEigen, for cv::Matx44d, are in io/matrix.h).
 Eigen::Matrix4d PoseMatrix(const Eigen::Matrix3d& R, const Eigen::Vector3d& t);
-Eigen::Matrix3d SkewMatrix(const Eigen::Vector3d& v);
-Eigen::Matrix4d Matrix4FromCv(const cv::Matx44d& m);
 
 }  // namespace aerograsp

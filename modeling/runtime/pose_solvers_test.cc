@@ -219,7 +219,7 @@ TEST(PoseSolvers, Conversions) {
   EXPECT_LT((SkewMatrix(t) * v - t.cross(v)).norm(), 1e-15);
   cv::Matx44d m;
   for (int i = 0; i < 16; ++i) m.val[i] = i;
-  const Eigen::Matrix4d e = Matrix4FromCv(m);
+  const Eigen::Matrix4d e = ToEigen(m);
   EXPECT_EQ(e(1, 2), 6);
   EXPECT_EQ(e(3, 0), 12);
   std::vector<cv::Point3f> op;

@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/error.h"
+#include "io/matrix.h"
 #include "io/options.h"
 #include "io/progress.h"
 
@@ -653,12 +654,10 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& t
   return T;
 }
 
-Eigen::Isometry3d ToEigen(const cv::Matx33d& R, const cv::Vec3d& t) {
+Eigen::Isometry3d IsometryOf(const cv::Matx33d& R, const cv::Vec3d& t) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R(r, c);
-    T.translation()[r] = t[r];
-  }
+  T.linear() = ToEigen(R);
+  T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
   return T;
 }
 
@@ -719,7 +718,7 @@ std::vector<cv::Point2f> SampleOffsets(int s) {
 Eigen::Isometry3d SynthRenderer::Impl::CamFromObject(const SynthFrameTruth& f, int cam) const {
   if (cam == 0) return f.left_from_object;
   const StereoCalibration& c = owner->calibration_;
-  return ToEigen(c.right_from_left_R, c.right_from_left_t) * f.left_from_object;
+  return IsometryOf(c.right_from_left_R, c.right_from_left_t) * f.left_from_object;
 }
 
 cv::Rect SynthRenderer::Impl::ProjectedRect(const std::vector<Eigen::Vector3d>& points,
@@ -1173,7 +1172,8 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   const CameraIntrinsics& L = calibration_.left;
   auto in_view = [&](const Eigen::Isometry3d& left_from_object) {
     const Eigen::Isometry3d right_from_object =
-        ToEigen(calibration_.right_from_left_R, calibration_.right_from_left_t) * left_from_object;
+        IsometryOf(calibration_.right_from_left_R, calibration_.right_from_left_t) *
+        left_from_object;
     for (const Eigen::Isometry3d* T : {&left_from_object, &right_from_object}) {
       for (const auto& c : corners) {
         const Eigen::Vector3d q = *T * c;
@@ -1329,20 +1329,11 @@ SynthStereoImages SynthRenderer::Render(const SynthFrameTruth& frame) const {
 
 namespace {
 
-nlohmann::json MatrixJson(const Eigen::Matrix4d& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int c = 0; c < 4; ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
 // `room`: the box is posed in the room frame of a turntable capture (not the object frame).
 nlohmann::json BoxJson(const SynthBox& b, bool room = false) {
-  return {{room ? "T_room_from_box" : "T_object_from_box", MatrixJson(b.object_from_box.matrix())},
-          {"size_m", {b.size_m.x(), b.size_m.y(), b.size_m.z()}}};
+  return {
+      {room ? "T_room_from_box" : "T_object_from_box", MatrixToJson(b.object_from_box.matrix())},
+      {"size_m", {b.size_m.x(), b.size_m.y(), b.size_m.z()}}};
 }
 
 // gt.json text: one line per top-level field and per frame (readable, diff-friendly).
@@ -1393,7 +1384,7 @@ nlohmann::json SynthRenderer::GroundTruthJson() const {
         "the left camera, room origin on the floor at the turntable axis, z up; per frame "
         "T_left_from_object = T_left_from_room * T_room_from_object, the object's base (origin) "
         "on the disc's top; distractors and the mover are posed in the room (T_room_from_box)";
-    j["T_left_from_room"] = MatrixJson(left_from_room_.matrix());
+    j["T_left_from_room"] = MatrixToJson(left_from_room_.matrix());
     j["turntable"] = {{"radius_m", kSynthDiscRadiusM}, {"thickness_m", kSynthDiscThicknessM}};
   }
   OptionRegistry registry;
@@ -1405,7 +1396,7 @@ nlohmann::json SynthRenderer::GroundTruthJson() const {
   nlohmann::json frames = nlohmann::json::array();
   for (const SynthFrameTruth& f : frames_) {
     nlohmann::json fj = {{"name", f.name},
-                         {"T_left_from_object", MatrixJson(f.left_from_object.matrix())},
+                         {"T_left_from_object", MatrixToJson(f.left_from_object.matrix())},
                          {"object_present", f.object_present},
                          {"occluded", f.occluded},
                          {"occluded_fraction", f.occluded_fraction},
@@ -1413,7 +1404,7 @@ nlohmann::json SynthRenderer::GroundTruthJson() const {
                          {"exposure", f.exposure}};
     if (f.occluded) fj["occluder"] = BoxJson(f.occluder);
     if (moving) {
-      fj["T_room_from_object"] = MatrixJson(f.room_from_object.matrix());
+      fj["T_room_from_object"] = MatrixToJson(f.room_from_object.matrix());
       fj["mover_present"] = f.mover_present;
       if (f.mover_present) fj["mover"] = BoxJson(f.mover, true);
     }

@@ -6,18 +6,14 @@
 
 #include <gtest/gtest.h>
 
+#include "io/matrix.h"
 #include "io/rectify.h"
 #include "modeling/geometry.h"
 
 namespace aerograsp {
 namespace {
 
-Eigen::Isometry3d ToIso(const cv::Matx44d& m) {
-  Eigen::Matrix4d e;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) e(r, c) = m(r, c);
-  return Eigen::Isometry3d(e);
-}
+Eigen::Isometry3d ToIso(const cv::Matx44d& m) { return Eigen::Isometry3d(ToEigen(m)); }
 
 }  // namespace
 
