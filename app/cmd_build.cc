@@ -1,9 +1,7 @@
 // `aerograsp build CAPTURE -o MODEL` and `aerograsp batch CAPTURE... -o DIR -j N`.
-#include <atomic>
 #include <filesystem>
 #include <mutex>
 #include <set>
-#include <thread>
 
 #include "app/build_summary.h"
 #include "app/cli_options.h"
@@ -12,6 +10,7 @@
 #include "io/model_io.h"
 #include "io/output_guard.h"
 #include "modeling/build.h"
+#include "modeling/parallel.h"
 
 namespace aerograsp {
 namespace {
@@ -196,34 +195,28 @@ void RegisterBatchCommand(CLI::App& app, RunFunction* run) {
         BuildSummary summary;
       };
       std::vector<Row> rows(c->captures.size());
-      std::atomic<size_t> next{0};
       std::mutex mutex;
       BuildOptions options = c->build.options;
       if (options.num_threads == 0 && c->jobs > 1) options.num_threads = 1;
-      auto worker = [&] {
-        for (size_t i; (i = next.fetch_add(1)) < c->captures.size();) {
-          Row& row = rows[i];
-          row.capture = c->captures[i];
-          row.model = models[i];
-          try {
-            auto capture = Capture::Open(row.capture, c->build.capture_options);
-            BuildResult r = BuildModel(*capture, options, nullptr);
-            WriteModel(r.model, row.model);
-            row.status = "ok";
-            row.summary = r.summary;
-          } catch (const std::exception& e) {
-            row.status = std::string("failed: ") + e.what();
-          }
-          std::lock_guard<std::mutex> lock(mutex);
-          ctx.progress()->Message("[" + std::to_string(i + 1) + "/" +
-                                  std::to_string(c->captures.size()) + "] " + row.capture + ": " +
-                                  row.status + (row.status == "ok" ? " -> " + row.model : ""));
+      // A failed capture is a row, not an exception; no Progress: a batch is not cancelled.
+      ParallelFor(c->captures.size(), c->jobs, nullptr, [&](size_t i, int /*worker*/) {
+        Row& row = rows[i];
+        row.capture = c->captures[i];
+        row.model = models[i];
+        try {
+          auto capture = Capture::Open(row.capture, c->build.capture_options);
+          BuildResult r = BuildModel(*capture, options, nullptr);
+          WriteModel(r.model, row.model);
+          row.status = "ok";
+          row.summary = r.summary;
+        } catch (const std::exception& e) {
+          row.status = std::string("failed: ") + e.what();
         }
-      };
-      std::vector<std::thread> pool;
-      for (int t = 1; t < c->jobs; ++t) pool.emplace_back(worker);
-      worker();
-      for (auto& t : pool) t.join();
+        std::lock_guard<std::mutex> lock(mutex);
+        ctx.progress()->Message("[" + std::to_string(i + 1) + "/" +
+                                std::to_string(c->captures.size()) + "] " + row.capture + ": " +
+                                row.status + (row.status == "ok" ? " -> " + row.model : ""));
+      });
       int failed = 0;
       std::string table =
           "\n| capture | status | points | rms px | time s | model |\n|---|---|---|---|---|---|\n";
