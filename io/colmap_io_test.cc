@@ -10,26 +10,17 @@
 #include <nlohmann/json.hpp>
 
 #include "io/error.h"
+#include "io/testing/test_util.h"
 
 namespace aerograsp {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Fresh(const std::string& name) {
-  const std::string dir = testing::TempDir() + "/aerograsp_colmap_io_" + name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using testing_util::ErrorOf;
 
-std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+std::string Fresh(const std::string& name) {
+  return testing_util::FreshDir("aerograsp_colmap_io_" + name);
 }
 
 ColmapReconstruction SmallModel() {

@@ -16,6 +16,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "io/error.h"
+#include "io/testing/test_util.h"
 #include "io/text.h"
 
 namespace aerograsp {
@@ -24,11 +25,8 @@ namespace {
 using json = nlohmann::json;
 namespace fs = std::filesystem;
 
-std::string TempDir(const std::string& name) {
-  const fs::path dir = fs::path(::testing::TempDir()) / ("aerograsp_model_io_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
+std::string ModelIoDir(const std::string& name) {
+  return testing_util::FreshDir("aerograsp_model_io_" + name);
 }
 
 std::string ReadBytes(const std::string& path) {
@@ -227,7 +225,7 @@ json PayloadOf(const std::string& bytes) {
 }
 
 TEST(ModelIo, RoundTripBinaryDescriptors) {
-  const std::string path = TempDir("roundtrip_binary") + "/drill.agm";
+  const std::string path = ModelIoDir("roundtrip_binary") + "/drill.agm";
   const Model model = MakeModel(50, false);
   WriteModel(model, path);
   ExpectModelsEqual(model, ReadModel(path));
@@ -238,7 +236,7 @@ TEST(ModelIo, RoundTripBinaryDescriptors) {
 }
 
 TEST(ModelIo, RoundTripFloatDescriptors) {
-  const std::string path = TempDir("roundtrip_float") + "/drill.agm";
+  const std::string path = ModelIoDir("roundtrip_float") + "/drill.agm";
   const Model model = MakeModel(40, true);
   WriteModel(model, path);
   const Model read = ReadModel(path);
@@ -274,7 +272,7 @@ TEST(ModelIo, TenThousandOrbPointsStaySmall) {
   Model model = MakeModel(n, false, /*with_observations=*/false);
   model.descriptors = model.descriptors.rowRange(0, n).clone();
   model.descriptor_point.resize(n);
-  const std::string path = TempDir("size") + "/big.agm";
+  const std::string path = ModelIoDir("size") + "/big.agm";
   WriteModel(model, path);
   const size_t file_size = fs::file_size(path);
   // xyz float32 + rgb + u32 observation count + float32 sigma + 32-byte descriptor + u32
@@ -407,7 +405,7 @@ TEST(ModelIo, ReadsVersion1Fixture) {
 TEST(ModelIo, RejectsANewerVersion) {
   std::string bytes = EncodeModel(MakeModel(5, false));
   bytes[8] = 7;
-  const std::string path = TempDir("newer") + "/future.agm";
+  const std::string path = ModelIoDir("newer") + "/future.agm";
   WriteBytes(path, bytes);
   ExpectError([&] { ReadModel(path); },
               path + ": model format version 7 is newer than this aerograsp (supports up to 1)");
@@ -416,7 +414,7 @@ TEST(ModelIo, RejectsANewerVersion) {
 }
 
 TEST(ModelIo, RejectsFilesThatAreNotModels) {
-  const std::string dir = TempDir("not_models");
+  const std::string dir = ModelIoDir("not_models");
   ExpectError([&] { ReadModel(dir + "/missing.agm"); }, dir + "/missing.agm: model file not found");
   ExpectError([&] { ReadModel(dir); }, "is not a file");
   WriteBytes(dir + "/empty.agm", "");
@@ -433,7 +431,7 @@ TEST(ModelIo, RejectsEveryTruncation) {
     EXPECT_THROW(DecodeModel(bytes.substr(0, size), "cut.agm"), Error) << "size " << size;
   }
   // Through the file reader as well, and with the messages a user sees.
-  const std::string dir = TempDir("truncated");
+  const std::string dir = ModelIoDir("truncated");
   WriteBytes(dir + "/a.agm", bytes.substr(0, 12));
   ExpectError([&] { ReadModel(dir + "/a.agm"); }, "a.agm: truncated");
   WriteBytes(dir + "/b.agm", bytes.substr(0, bytes.size() - 100));
@@ -566,7 +564,7 @@ TEST(ModelIo, UnknownKeysAreIgnored) {
 }
 
 TEST(ModelValidate, RejectsBadGrasps) {
-  const std::string dir = TempDir("bad_grasps");
+  const std::string dir = ModelIoDir("bad_grasps");
   Model model = MakeModel(5, false);
   model.grasps[1].closing_in_object = {0, 0.9, 0};
   ExpectError([&] { WriteModel(model, dir + "/m.agm"); },
@@ -691,7 +689,7 @@ TEST(ModelHardening, InvalidUtf8IsRefusedOnReadAndWrite) {
   p["name"] = "caf\xc3\xa9";
   EXPECT_NO_THROW(ModelToJson(DecodePayload(p)).dump());
 
-  const std::string dir = TempDir("bad_utf8");
+  const std::string dir = ModelIoDir("bad_utf8");
   Model model = MakeModel(5, false);
   model.grasps[0].name = "\xc0\xaf";  // Overlong '/'.
   ExpectError([&] { WriteModel(model, dir + "/m.agm"); },
@@ -844,7 +842,7 @@ TEST(Encoding, Crc32AndBase64KnownVectors) {
 
 TEST(ModelExport, PlyHoldsEveryPointAndColour) {
   const Model model = MakeModel(25, false);
-  const std::string path = TempDir("ply") + "/drill.ply";
+  const std::string path = ModelIoDir("ply") + "/drill.ply";
   ExportModelPly(model, path);
   const std::string bytes = ReadBytes(path);
   const std::string end = "end_header\n";
@@ -870,7 +868,7 @@ TEST(ModelExport, PlyHoldsEveryPointAndColour) {
 
 TEST(ModelExport, JsonHoldsEverything) {
   const Model model = MakeModel(12, false);
-  const std::string path = TempDir("json") + "/drill.json";
+  const std::string path = ModelIoDir("json") + "/drill.json";
   ExportModelJson(model, path);
   const json j = json::parse(ReadBytes(path));
   EXPECT_EQ(j.at("name"), "drill");
@@ -1028,7 +1026,7 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
   std::shuffle(m.observations.begin(), m.observations.end(), rng);  // Output must not care.
   ASSERT_NO_THROW(m.Validate());
 
-  const std::string dir = TempDir("colmap") + "/sparse";
+  const std::string dir = ModelIoDir("colmap") + "/sparse";
   ExportModelColmap(m, dir);
 
   // cameras.txt
@@ -1157,7 +1155,7 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
   }
 
   // Deterministic: the same model gives the same files.
-  const std::string again = TempDir("colmap_again");
+  const std::string again = ModelIoDir("colmap_again");
   ExportModelColmap(m, again);
   for (const char* file : {"cameras.txt", "images.txt", "points3D.txt"}) {
     EXPECT_EQ(ReadBytes(dir + "/" + file), ReadBytes(again + "/" + file)) << file;
@@ -1167,7 +1165,7 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
 TEST(ModelExport, ColmapNeedsACalibration) {
   Model model;
   model.name = "bare";
-  ExpectError([&] { ExportModelColmap(model, TempDir("colmap_bare")); },
+  ExpectError([&] { ExportModelColmap(model, ModelIoDir("colmap_bare")); },
               "model 'bare': no capture calibration");
 }
 

@@ -16,6 +16,7 @@
 #include "io/error.h"
 #include "io/model_io.h"
 #include "io/rectify.h"
+#include "io/testing/test_util.h"
 #include "modeling/build.h"
 #include "modeling/colmap_database.h"
 #include "modeling/synth/synth.h"
@@ -25,6 +26,7 @@ namespace aerograsp {
 namespace {
 
 namespace fs = std::filesystem;
+using testing_util::ErrorOf;
 
 bool HaveColmap() {
   try {
@@ -84,15 +86,6 @@ std::string WriteScript(const std::string& name, const std::string& body) {
   std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
   chmod(path.c_str(), 0755);
   return path;
-}
-
-std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {

@@ -102,7 +102,7 @@ fs::path ArtifactDir() {
   return dir;
 }
 
-fs::path TempDir(const std::string& name) {
+fs::path StudioTempDir(const std::string& name) {
   fs::path dir = fs::temp_directory_path() / ("aerograsp_studio_test_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -113,7 +113,8 @@ StudioSettings TestSettings(const std::string& name) {
   StudioSettings s;
   s.ask_restore_autosave = false;
   s.show_dialogs = false;
-  s.autosave_path = QString::fromStdString((TempDir("settings_" + name) / "autosave.agm").string());
+  s.autosave_path =
+      QString::fromStdString((StudioTempDir("settings_" + name) / "autosave.agm").string());
   s.settings_organization = "aerograsp-test";
   s.settings_application = QString::fromStdString("studio_test_" + name);
   s.ask_unsaved = false;
@@ -240,7 +241,7 @@ double NearestPointDistance(const Model& model, const Eigen::Vector3d& p) {
 TEST(Studio, BadCaptureShowsTheCommandLineMessage) {
   App();
   StudioWindow w(TestSettings("bad"));
-  const fs::path dir = TempDir("bad_capture");
+  const fs::path dir = StudioTempDir("bad_capture");
   fs::create_directories(dir / "left");
   std::string expected;
   try {
@@ -269,7 +270,7 @@ TEST(Studio, OptionsFormIsTheBuildRegistry) {
   ASSERT_TRUE(form.Apply(&error)) << error;
   EXPECT_DOUBLE_EQ(options.max_point_error_px, 1.25);
   EXPECT_EQ(options.frame_step, 2);
-  const fs::path file = TempDir("form") / "options.json";
+  const fs::path file = StudioTempDir("form") / "options.json";
   ASSERT_TRUE(form.SaveFile(file.string(), &error)) << error;
   form.SetFieldText("build.max_point_error_px", "abc");
   EXPECT_FALSE(form.Apply(&error));
@@ -393,7 +394,7 @@ void CheckVerifyAgainstGroundTruth(StudioWindow* w, const fs::path& model_file) 
   // The command line on the same model and options scores the same.
   const char* bin = std::getenv("AEROGRASP_BIN");
   if (bin && fs::exists(bin)) {
-    const fs::path out = TempDir("verify_cli") / "summary.json";
+    const fs::path out = StudioTempDir("verify_cli") / "summary.json";
     const std::string command = std::string(bin) + " --json detect '" + model_file.string() +
                                 "' samples/box_approach --ground-truth "
                                 "samples/box_approach/gt.json --detect.match_ratio 0.85 "
@@ -515,7 +516,7 @@ TEST(Studio, BuildPlaceGraspUndoRedoSaveReloadAndVerify) {
   w.undo_stack()->redo();
 
   // Save, reload, find the grasp.
-  const fs::path file = TempDir("flow_save") / "box.agm";
+  const fs::path file = StudioTempDir("flow_save") / "box.agm";
   ASSERT_TRUE(w.SaveModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
   EXPECT_FALSE(fs::exists(w.autosave_path().toStdString()));  // Saved: no autosave left.
   const Model reloaded = ReadModel(file.string());
@@ -806,7 +807,7 @@ Model TrueBoxWithQuality() {
 // draws none.
 TEST(Studio, CoverageSphereAndQualityPanel) {
   App();
-  const fs::path dir = TempDir("coverage");
+  const fs::path dir = StudioTempDir("coverage");
   WriteModel(TrueBoxWithQuality(), (dir / "with_report.agm").string());
   WriteModel(TrueBoxModel(), (dir / "old.agm").string());
   StudioWindow w(TestSettings("coverage"));
@@ -851,7 +852,7 @@ TEST(Studio, CoverageSphereAndQualityPanel) {
 
 TEST(Studio, SuggestAndAcceptAGrasp) {
   App();
-  const fs::path file = TempDir("suggest") / "true_box.agm";
+  const fs::path file = StudioTempDir("suggest") / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   StudioWindow w(TestSettings("suggest"));
   Show(&w);
@@ -887,7 +888,7 @@ TEST(Studio, SuggestAndAcceptAGrasp) {
 // drag plane). Each release is one undo step; undo restores the axes exactly.
 TEST(Studio, DragTheGraspOrientationHandle) {
   App();
-  const fs::path file = TempDir("handle") / "true_box.agm";
+  const fs::path file = StudioTempDir("handle") / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   StudioWindow w(TestSettings("handle"));
   Show(&w);
@@ -1012,7 +1013,7 @@ TEST(Studio, DragTheGraspOrientationHandle) {
 TEST(Studio, CropBoxDragReSegmentsTheModel) {
   App();
   const Model truth = TrueBoxModel();
-  const fs::path file = TempDir("crop") / "true_box.agm";
+  const fs::path file = StudioTempDir("crop") / "true_box.agm";
   WriteModel(truth, file.string());
   StudioWindow w(TestSettings("crop"));
   Show(&w);
@@ -1058,7 +1059,7 @@ TEST(Studio, CropBoxDragReSegmentsTheModel) {
 // window offers the autosave back, answered through the settings hook.
 TEST(Studio, AutosaveIsOfferedBackAfterACrash) {
   App();
-  const fs::path file = TempDir("autosave") / "true_box.agm";
+  const fs::path file = StudioTempDir("autosave") / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   const QString model_path = QString::fromStdString(file.string());
   StudioSettings settings = TestSettings("autosave");
@@ -1105,7 +1106,7 @@ TEST(Studio, AutosaveIsOfferedBackAfterACrash) {
 
 TEST(Studio, RecentFilesMostRecentFirstAndReopen) {
   App();
-  const fs::path dir = TempDir("recent");
+  const fs::path dir = StudioTempDir("recent");
   Model a = TrueBoxModel(), b = TrueBoxModel();
   a.name = "box-a";
   b.name = "box-b";
@@ -1176,7 +1177,7 @@ TEST(Studio, UnsavedEditsAskBeforeBuildOpenAndClose) {
   App();
   if (!fs::exists("samples/box_orbit/calibration.yaml"))
     GTEST_SKIP() << "samples/box_orbit missing";
-  const fs::path dir = TempDir("unsaved");
+  const fs::path dir = StudioTempDir("unsaved");
   const fs::path box = dir / "true_box.agm", other = dir / "other.agm";
   WriteModel(TrueBoxModel(), box.string());
   Model other_model = TrueBoxModel();
@@ -1289,7 +1290,7 @@ TEST(Studio, UnsavedEditsAskBeforeBuildOpenAndClose) {
 // the user is told why.
 TEST(Studio, FileDialogsAddTheExtensionAndProposeAName) {
   App();
-  const fs::path dir = TempDir("dialogs");
+  const fs::path dir = StudioTempDir("dialogs");
   const fs::path file = dir / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   StudioSettings settings = TestSettings("dialogs");
@@ -1348,7 +1349,7 @@ TEST(Studio, FileDialogsAddTheExtensionAndProposeAName) {
 // accepted suggestion leaves the list (drawn once, as a grasp).
 TEST(Studio, GraspEditsRespectTheGripperAndTheSuggestions) {
   App();
-  const fs::path file = TempDir("grasp_edits") / "true_box.agm";
+  const fs::path file = StudioTempDir("grasp_edits") / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   StudioWindow w(TestSettings("grasp_edits"));
   Show(&w);
@@ -1422,7 +1423,7 @@ int VisibleProps(StudioWindow* w) {
 // is a box to apply; Verify without a model says so before asking for a folder.
 TEST(Studio, ToolbarAndVerifyShowTheRealState) {
   App();
-  const fs::path file = TempDir("state") / "views.agm";
+  const fs::path file = StudioTempDir("state") / "views.agm";
   WriteModel(TrueBoxWithQuality(), file.string());
   StudioSettings settings = TestSettings("state");
   settings.show_dialogs = true;
@@ -1627,7 +1628,7 @@ TEST(Studio, GraspSpinBoxesAreTheRegistrysOptions) {
   QTest::keyClicks(width, "60");
   QTest::keyClick(width, Qt::Key_Enter);
   EXPECT_DOUBLE_EQ(w.gripper_max_opening_m(), 0.06);
-  const fs::path file = TempDir("grasp_registry") / "true_box.agm";
+  const fs::path file = StudioTempDir("grasp_registry") / "true_box.agm";
   WriteModel(TrueBoxModel(), file.string());
   QString error;
   ASSERT_TRUE(w.OpenModel(QString::fromStdString(file.string()), &error)) << error.toStdString();
@@ -1669,7 +1670,7 @@ TEST(Studio, SlotExceptionsAreCaughtAndShown) {
 
   // A capture with a broken gt.json: the run goes on without scores and says why.
   if (fs::exists("samples/box_approach/calibration.yaml")) {
-    const fs::path capture = TempDir("catch_capture");
+    const fs::path capture = StudioTempDir("catch_capture");
     fs::create_directories(capture / "left");
     fs::create_directories(capture / "right");
     fs::copy_file("samples/box_approach/calibration.yaml", capture / "calibration.yaml");
@@ -1678,7 +1679,7 @@ TEST(Studio, SlotExceptionsAreCaughtAndShown) {
       fs::copy_file(fs::path("samples/box_approach/right") / name, capture / "right" / name);
     }
     std::ofstream(capture / "gt.json") << "{\"frames\": [";
-    const fs::path model = TempDir("catch_model") / "true_box.agm";
+    const fs::path model = StudioTempDir("catch_model") / "true_box.agm";
     WriteModel(TrueBoxModel(), model.string());
     QString error;
     ASSERT_TRUE(w.OpenModel(QString::fromStdString(model.string()), &error));
@@ -1693,7 +1694,7 @@ TEST(Studio, SlotExceptionsAreCaughtAndShown) {
   }
 
   // Build > Load options with a file that is not JSON, through its button.
-  const fs::path options = TempDir("catch_options") / "options.json";
+  const fs::path options = StudioTempDir("catch_options") / "options.json";
   std::ofstream(options) << "not json";
   StudioSettings settings = TestSettings("catch_options");
   settings.choose_file = [&](const QString&, const QString&, const QString&) {

@@ -1,5 +1,5 @@
-// Test helpers shared by the io tests (header-only, test code only): where the shared real data
-// lives, scratch folders, checking an Error's message, comparing two calibrations.
+// Test helpers shared by the io and modeling tests (header-only, test code only): where the shared
+// real data lives, scratch folders, checking an Error's message, comparing two calibrations.
 #pragma once
 
 #include <unistd.h>
@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 #include <string>
 
@@ -56,6 +57,25 @@ class TempDir {
   static inline int counter_ = 0;
   fs::path path_;
 };
+
+// The folder `name` under gtest's ::testing::TempDir(), emptied (made when missing); kept after
+// the test, for looking at what it wrote.
+inline std::string FreshDir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+// The message of the Error `fn` throws, "" when it throws none (other exceptions pass through).
+inline std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
 
 // Expects `f` to throw Error whose message contains every one of `parts`.
 template <typename F>
