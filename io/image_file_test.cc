@@ -120,5 +120,19 @@ TEST(ImageFile, RealFilesPassAndTheirTruncationsAreFound) {
   }
 }
 
+TEST(Gray, OneThreeAndFourChannels) {
+  const cv::Mat grey(2, 3, CV_8UC1, cv::Scalar(7));
+  EXPECT_EQ(Gray(grey).data, grey.data);  // itself, not a copy
+  const cv::Mat bgr(2, 3, CV_8UC3, cv::Scalar(10, 100, 200));
+  const cv::Mat bgra(2, 3, CV_8UC4, cv::Scalar(10, 100, 200, 0));
+  cv::Mat expected;
+  cv::cvtColor(bgr, expected, cv::COLOR_BGR2GRAY);
+  for (const cv::Mat& image : {bgr, bgra}) {
+    const cv::Mat g = Gray(image);
+    ASSERT_EQ(g.type(), CV_8UC1);
+    EXPECT_EQ(cv::countNonZero(g != expected), 0);
+  }
+}
+
 }  // namespace
 }  // namespace aerograsp
