@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # End-to-end: samples/box_orbit written as a ROS 2 bag (CompressedImage with the JPEG bytes as they
 # are, plus CameraInfo; Python's sqlite3) builds the same model as the folder capture, with the
-# calibration file and with the bag's CameraInfo; a bag without calibration writes nothing.
+# calibration file and with the bag's CameraInfo; samples/box_approach as a bag detects the same
+# poses as the folder, stamped with the bag's stamps; a bag without calibration writes nothing.
 set -euo pipefail
 source "$(dirname "$0")/cli_test_lib.sh"
 
-# write_bag DIR CAMERA_INFO(0|1): the bag of samples/box_orbit in DIR.
+# write_bag DIR CAMERA_INFO(0|1) [CAPTURE]: the bag of CAPTURE (default samples/box_orbit) in DIR.
 write_bag() {
-  python3 - "$1" "$2" <<'PY'
+  python3 - "$1" "$2" "${3:-samples/box_orbit}" <<'PY'
 import os, re, sqlite3, struct, sys
-out, with_info = sys.argv[1], sys.argv[2] == "1"
-src = "samples/box_orbit"
+out, with_info, src = sys.argv[1], sys.argv[2] == "1", sys.argv[3]
 os.makedirs(out)
 
 def matrix(text, name):
@@ -115,6 +115,35 @@ assert c["layout"] == "ros2-bag" and c["calibration_format"] == "camera-info", c
 PY
 [ "$(points "$TMP/bag_info.agm")" = "$(points "$TMP/folder.agm")" ] ||
   fail "point counts differ: bag (CameraInfo) $(points "$TMP/bag_info.agm"), folder $(points "$TMP/folder.agm")"
+
+# Detect: the folder's poses from the bag, each line stamped with its left image's stamp.
+write_bag "$TMP/approach/box_approach" 1 samples/box_approach
+"$BIN" -q grasp add "$TMP/folder.agm" -o "$TMP/grasped.agm" --name top --position 0,0,0 \
+  --approach 0,0,-1 --closing 1,0,0
+"$BIN" -q detect "$TMP/grasped.agm" samples/box_approach -o "$TMP/folder.jsonl"
+"$BIN" -q detect "$TMP/grasped.agm" "$TMP/approach/box_approach" -o "$TMP/bag.jsonl"
+python3 - "$TMP/folder.jsonl" "$TMP/bag.jsonl" <<'PY'
+import json, sys
+folder = [json.loads(l) for l in open(sys.argv[1])]
+bag = [json.loads(l) for l in open(sys.argv[2])]
+assert len(folder) == len(bag) > 0, (len(folder), len(bag))
+start = 1700000000 * 10**9
+found = 0
+worst = 0.0
+for i, (a, b) in enumerate(zip(folder, bag)):
+    assert a["found"] == b["found"], (i, a["frame"], b["frame"])
+    stamp = start + i * 10**8
+    assert b["frame"] == f"{stamp}.png", (i, b["frame"])
+    if not a["found"]:
+        continue
+    found += 1
+    worst = max(worst, max(abs(x - y) for r, s in zip(a["T_camera_object"], b["T_camera_object"])
+                           for x, y in zip(r, s)))
+    h = b["ros"]["pose"]["header"]["stamp"]
+    assert h["sec"] * 10**9 + h["nanosec"] == stamp, (i, h)
+assert found >= len(bag) // 2 and worst <= 1e-9, (found, len(bag), worst)
+print(f"detect: {found} of {len(bag)} frames found in both, max pose diff {worst:.3g}")
+PY
 
 # No calibration: exit 1, the camera_info topics named, nothing written.
 expect_rc 1 "$BIN" build "$TMP/nocal/box_orbit" -o "$TMP/none.agm"
