@@ -19,7 +19,7 @@ if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]+$ ]]; then
   SECONDS_PER_TARGET=$1
   shift
 fi
-ALL=(fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options fuzz_ground_truth)
+ALL=(fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options fuzz_ground_truth fuzz_ros2_bag)
 # ROS 1 bags: only where the rosbag storage library is installed (scripts/setup.sh).
 [ -f /usr/include/rosbag/bag.h ] && ALL+=(fuzz_ros1_bag)
 TARGETS=("$@")

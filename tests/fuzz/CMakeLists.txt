@@ -21,9 +21,10 @@ aerograsp_add_fuzzer(fuzz_calibration)
 aerograsp_add_fuzzer(fuzz_capture)
 aerograsp_add_fuzzer(fuzz_options)
 aerograsp_add_fuzzer(fuzz_ground_truth ${PROJECT_SOURCE_DIR}/app/ground_truth.cc)
+aerograsp_add_fuzzer(fuzz_ros2_bag)
 
 set(_aerograsp_fuzzers fuzz_model_reader fuzz_calibration fuzz_capture fuzz_options
-  fuzz_ground_truth)
+  fuzz_ground_truth fuzz_ros2_bag)
 if(AEROGRASP_WITH_ROS1)
   aerograsp_add_fuzzer(fuzz_ros1_bag)
   list(APPEND _aerograsp_fuzzers fuzz_ros1_bag)
