@@ -17,6 +17,7 @@
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
+#include "io/numeric.h"
 #include "io/options.h"
 #include "io/progress.h"
 #include "modeling/runtime/detector.h"
@@ -32,8 +33,7 @@ struct BenchDetectState {
   int repeats = 1;
   bool live = false;
   CaptureOptions capture;
-  DetectorOptions detector;
-  StereoMatchOptions stereo;
+  DetectOptions detect;
   OptionRegistry registry;
   std::unique_ptr<CliOptions> cli;
 };
@@ -51,12 +51,6 @@ struct Row {
   double rectify = 0, features = 0, stereo = 0, matching = 0, pnp = 0, total = 0, cpu = 0;
   int found = 0, frames = 0;
 };
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 // `--live`: today's one-frame loop against the streaming detector (StreamDetector), in the same
 // run: throughput with every frame processed (the stream pushed as fast as it takes frames), and
@@ -84,10 +78,10 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
   *t << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   (*json)["live"] = nlohmann::json::array();
   for (bool window : {false, true}) {
-    DetectorOptions o = s.detector;
+    DetectorOptions o = s.detect.detector;
     o.moving_window = window;
     // The one-frame loop: its time per frame is also its latency (a frame taken when it is done).
-    Detector loop_detector(models, calibration, o, s.stereo);
+    Detector loop_detector(models, calibration, o, s.detect.stereo, s.detect.arm);
     int loop_found = 0;
     std::vector<double> loop_frame_ms;
     const auto loop_start = Clock::now();
@@ -110,12 +104,13 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
     so.queue_capacity = 2;
     double stream_ms = 0;
     {
-      StreamDetector stream(std::make_unique<Detector>(models, calibration, o, s.stereo), so,
-                            [&](StreamResult&& r) {
-                              for (const Detection& d : r.detections.detections) {
-                                stream_found += d.found;
-                              }
-                            });
+      StreamDetector stream(
+          std::make_unique<Detector>(models, calibration, o, s.detect.stereo, s.detect.arm), so,
+          [&](StreamResult&& r) {
+            for (const Detection& d : r.detections.detections) {
+              stream_found += d.found;
+            }
+          });
       const auto start = Clock::now();
       for (size_t k = 0; k < n; ++k) stream.Push(frame_of(k), /*wait=*/true);
       stream.Finish();
@@ -128,11 +123,12 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
     live.queue_capacity = 1;
     StreamStats stats;
     {
-      StreamDetector stream(std::make_unique<Detector>(models, calibration, o, s.stereo), live,
-                            [&](StreamResult&& r) {
-                              std::lock_guard<std::mutex> lock(mutex);
-                              latency.push_back(r.latency_ms);
-                            });
+      StreamDetector stream(
+          std::make_unique<Detector>(models, calibration, o, s.detect.stereo, s.detect.arm), live,
+          [&](StreamResult&& r) {
+            std::lock_guard<std::mutex> lock(mutex);
+            latency.push_back(r.latency_ms);
+          });
       auto next = Clock::now();
       const auto period = std::chrono::duration_cast<Clock::duration>(
           std::chrono::duration<double, std::milli>(loop_ms));
@@ -168,7 +164,7 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   s.cli->Apply();
   if (s.cli->wrote_config()) return 0;
   std::string error;
-  if (!s.detector.Check(&error) || !s.stereo.Check(&error)) throw UsageError(error);
+  if (!s.detect.Check(&error)) throw UsageError(error);
   const std::string capture_path = s.inputs.back();
   std::vector<Model> models;
   for (size_t i = 0; i + 1 < s.inputs.size(); ++i) models.push_back(ReadModel(s.inputs[i]));
@@ -180,7 +176,7 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
 
   // Floor: the first model's features in both full rectified images, nothing else.
   FeatureOptions fo = FeatureOptions::FromConfig(models[0].features);
-  if (s.detector.max_features > 0) fo.max_features = s.detector.max_features;
+  if (s.detect.detector.max_features > 0) fo.max_features = s.detect.detector.max_features;
   const FeatureExtractor extractor(fo);
   const RectifiedStereo rect = RectifiedStereo::Compute(capture->calibration());
   // Both as the pipeline extracts them (the two images at once, ExtractBoth) and one after the
@@ -223,9 +219,9 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
 
   std::vector<Row> rows;
   for (bool window : {false, true}) {
-    DetectorOptions o = s.detector;
+    DetectorOptions o = s.detect.detector;
     o.moving_window = window;
-    Detector detector(models, capture->calibration(), o, s.stereo);
+    Detector detector(models, capture->calibration(), o, s.detect.stereo, s.detect.arm);
     // With the window, also the frames that were searched in a window (the object tracked from
     // the frame before): the steady state while the drone closes in.
     Row row, tracked;
@@ -273,9 +269,10 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   t << std::fixed << std::setprecision(1);
   t << "\n"
     << fo.type << ", " << rect.width << "x" << rect.height << ", " << frames.size() << " frames x "
-    << s.repeats << ", " << models.size() << " model(s), hypotheses " << s.detector.hypotheses
-    << ", one-camera fallbacks: left " << (s.detector.left_only ? "on" : "off") << ", right "
-    << (s.detector.right_only ? "on" : "off") << "\n\n";
+    << s.repeats << ", " << models.size() << " model(s), hypotheses "
+    << ChoiceName(s.detect.detector.hypotheses) << ", one-camera fallbacks: left "
+    << (s.detect.detector.left_only ? "on" : "off") << ", right "
+    << (s.detect.detector.right_only ? "on" : "off") << "\n\n";
   t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
        "fps | found | total / floor | CPU ms (all threads) |\n";
   t << "|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -328,8 +325,7 @@ void RegisterBenchDetectCommand(CLI::App& bench, RunFunction* run) {
                 "Also the streaming detector against the one-frame loop: throughput, and the "
                 "latency of a live source at the loop's rate");
   state->capture.Register(&state->registry);
-  state->detector.Register(&state->registry);
-  state->stereo.Register(&state->registry);
+  state->detect.Register(&state->registry);
   state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
   cmd->callback([run, state] {
     *run = [state](CommandContext& context) { return RunBenchDetect(*state, context); };

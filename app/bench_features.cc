@@ -59,12 +59,7 @@ std::vector<cv::Size> ParseSizes(const std::string& text) {
   std::string item;
   while (std::getline(in, item, ',')) {
     int w = 0, h = 0;
-    char x = 0, extra = 0;
-    std::istringstream is(item);
-    if (!(is >> w >> x >> h) || (x != 'x' && x != 'X') || (is >> extra) || w < 64 || h < 64 ||
-        w > 8192 || h > 8192) {
-      throw UsageError("--sizes: '" + item + "' is not WIDTHxHEIGHT (64..8192 each), e.g. 640x480");
-    }
+    ParseImageSize(item, "--sizes", &w, &h, 64, 8192);
     sizes.emplace_back(w, h);
   }
   if (sizes.empty()) throw UsageError("--sizes: no size given (e.g. 640x480,1280x720)");

@@ -27,8 +27,7 @@ struct BenchPnpState {
   std::string capture;
   int frames = 0;
   CaptureOptions capture_options;
-  DetectorOptions detector;
-  StereoMatchOptions stereo;
+  DetectOptions detect;
   OptionRegistry registry;
   std::unique_ptr<CliOptions> cli;
 };
@@ -43,7 +42,7 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
   s.cli->Apply();
   if (s.cli->wrote_config()) return 0;
   std::string error;
-  if (!s.detector.Check(&error) || !s.stereo.Check(&error)) throw UsageError(error);
+  if (!s.detect.Check(&error)) throw UsageError(error);
   const Model model = ReadModel(s.model);
   const auto capture = Capture::Open(s.capture, s.capture_options);
   // Ground truth by frame name, when the capture was rendered.
@@ -77,8 +76,9 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
   time_table << std::fixed << std::setprecision(1);
   error_table << std::fixed << std::setprecision(2);
   time_table << "\nPnP time (RANSAC + stereo check + refinement), mean ms per frame; " << n
-             << " frames, method " << s.detector.pnp_method << ", hypotheses "
-             << s.detector.hypotheses << ", no one-camera fallback\n\n| confidence |";
+             << " frames, method " << ChoiceName(s.detect.detector.pnp_method) << ", hypotheses "
+             << ChoiceName(s.detect.detector.hypotheses)
+             << ", no one-camera fallback\n\n| confidence |";
   error_table << "\nPose error (median centre error mm / median rotation deg / found frames)\n\n"
               << "| confidence |";
   for (double r : reprojections) {
@@ -92,12 +92,12 @@ int RunBenchPnp(BenchPnpState& s, CommandContext& context) {
     time_table << "| " << std::setprecision(4) << confidence << std::setprecision(1) << " |";
     error_table << "| " << std::setprecision(4) << confidence << std::setprecision(2) << " |";
     for (double reprojection : reprojections) {
-      DetectorOptions o = s.detector;
+      DetectorOptions o = s.detect.detector;
       o.pnp_confidence = confidence;
       o.pnp_reprojection_px = reprojection;
       o.moving_window = false;             // Every frame sees the same matches in every cell.
       o.left_only = o.right_only = false;  // PnP on the stereo matches only, as the paper's.
-      Detector detector({model}, capture->calibration(), o, s.stereo);
+      Detector detector({model}, capture->calibration(), o, s.detect.stereo, s.detect.arm);
       double pnp_ms = 0;
       int found = 0;
       std::vector<double> centre_mm, rotation_deg;
@@ -147,8 +147,7 @@ void RegisterBenchPnpCommand(CLI::App& bench, RunFunction* run) {
   cmd->add_option("--frames", state->frames, "Use the first N frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
   state->capture_options.Register(&state->registry);
-  state->detector.Register(&state->registry);
-  state->stereo.Register(&state->registry);
+  state->detect.Register(&state->registry);
   state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
   cmd->callback([run, state] {
     *run = [state](CommandContext& context) { return RunBenchPnp(*state, context); };

@@ -6,8 +6,10 @@
 
 #include <opencv2/core.hpp>
 
+#include "app/cli_options.h"
 #include "app/command.h"
 #include "io/error.h"
+#include "io/options.h"
 #include "io/progress.h"
 #include "modeling/synth/synth.h"
 
@@ -32,17 +34,20 @@ void RegisterBenchRenderCommand(CLI::App& bench, RunFunction* run) {
       ->capture_default_str();
   sub->callback([c, run] {
     int width = 0, height = 0;
-    char x = 0, extra = 0;
-    if (std::sscanf(c->size.c_str(), "%d%c%d%c", &width, &x, &height, &extra) != 3 ||
-        (x != 'x' && x != 'X') || width <= 0 || height <= 0) {
-      throw Error("--size: cannot read '" + c->size + "' as WIDTHxHEIGHT (e.g. 1280x720)");
-    }
+    ParseImageSize(c->size, "--size", &width, &height, 32, 8192);
     std::vector<std::string> kinds;
     std::stringstream list(c->kinds);
     for (std::string k; std::getline(list, k, ',');) kinds.push_back(k);
+    for (const auto& kind : kinds) {
+      try {
+        ChoiceFromName<SynthKind>(kind);
+      } catch (const Error& e) {
+        throw UsageError(std::string("--kinds: ") + e.what());
+      }
+    }
     auto options_for = [c, width, height](const std::string& kind) {
       SynthOptions o;
-      o.kind = kind;
+      o.kind = ChoiceFromName<SynthKind>(kind);
       o.frames = c->frames;
       o.width = width;
       o.height = height;

@@ -18,52 +18,37 @@ namespace {
 struct BuildCommand {
   std::string capture;
   std::string output;
-  std::string features;
-  std::string ba;
-  std::string backend;
-  std::string from_colmap;
-  // The shortcut flags, to tell "not given" from "given empty" (an empty value is refused).
-  CLI::Option* features_flag = nullptr;
-  CLI::Option* ba_flag = nullptr;
-  CLI::Option* backend_flag = nullptr;
   CaptureOptions capture_options;
   BuildOptions options;
   OptionRegistry registry;
   std::unique_ptr<CliOptions> cli;
 };
 
-// Shortcut flags (--features, --ba, --backend) are applied on top of the registry values. A
-// shortcut given with an empty value is a usage error, not the default.
-void ApplyShortcuts(BuildCommand* c) {
-  c->cli->Apply();
-  auto apply = [c](CLI::Option* flag, const std::string& value, const std::string& option,
-                   const std::string& example) {
-    if (flag->count() == 0) return;
-    if (value.empty()) {
-      throw UsageError(flag->get_name() + ": empty value (give " + example +
-                       ", or leave the flag out for the default)");
-    }
-    OptionRegistry::SetFromText(*c->registry.Find(option), value);
-  };
-  apply(c->features_flag, c->features, "features.type", "DETECTOR+DESCRIPTOR, e.g. orb+orb");
-  apply(c->ba_flag, c->ba, "ba.mode", "stereo or left-only");
-  apply(c->backend_flag, c->backend, "build.backend", "ceres or colmap");
-  if (!c->from_colmap.empty()) {
-    c->options.backend = "colmap";
-    c->options.colmap.import_path = c->from_colmap;
-  }
-  std::string error;
-  if (!c->options.Check(&error) || !c->capture_options.Check(&error)) throw UsageError(error);
+// The registry's flags and the shortcuts of build and batch: --features, --ba, --backend and
+// --from-colmap.
+void AddOptions(CLI::App* sub, BuildCommand* c) {
+  c->capture_options.Register(&c->registry);
+  c->options.Register(&c->registry);
+  c->cli = std::make_unique<CliOptions>(sub, &c->registry);
+  c->cli->AddShortcut(sub, "--features", "features.type", "Feature type DETECTOR+DESCRIPTOR");
+  c->cli->AddShortcut(sub, "--ba", "ba.mode", "Bundle adjustment mode");
+  c->cli->AddShortcut(sub, "--backend", "build.backend", "Triangulation and adjustment");
+  c->cli
+      ->AddShortcut(
+          sub, "--from-colmap", {"build.backend", "colmap.import_path"},
+          "Take the poses from an existing COLMAP sparse model (SPARSE_DIR) of the capture's left "
+          "images",
+          [](const std::string& dir) {
+            return std::vector<std::string>{"colmap", dir};
+          })
+      ->type_name("SPARSE_DIR");
 }
 
-void AddShortcuts(CLI::App* sub, BuildCommand* c) {
-  c->features_flag = sub->add_option(
-      "--features", c->features, "Feature type DETECTOR+DESCRIPTOR (shortcut for --features.type)");
-  c->ba_flag = sub->add_option(
-      "--ba", c->ba, "Bundle adjustment mode: stereo | left-only (shortcut for --ba.mode)");
-  c->backend_flag = sub->add_option(
-      "--backend", c->backend,
-      "Triangulation and adjustment: ceres | colmap (shortcut for --build.backend)");
+// Applies the flags, then checks the options together.
+void ApplyOptions(BuildCommand* c) {
+  c->cli->Apply();
+  std::string error;
+  if (!c->options.Check(&error) || !c->capture_options.Check(&error)) throw UsageError(error);
 }
 
 // The capture's folder (or video file) name: "a/small/" and "a/small" are both "small".
@@ -109,23 +94,15 @@ void RegisterBuildCommand(CLI::App& app, RunFunction* run) {
   CLI::App* sub = app.add_subcommand("build", "Build a metric feature model from a stereo capture");
   sub->add_option("CAPTURE", c->capture, "Capture folder or video")->required()->type_name("PATH");
   sub->add_option("-o,--output", c->output, "Model file to write (.agm)")->required();
-  AddShortcuts(sub, c.get());
-  sub->add_option("--from-colmap", c->from_colmap,
-                  "Take the poses from an existing COLMAP sparse model of the capture's left "
-                  "images (shortcut for --backend colmap --colmap.import_path)")
-      ->type_name("SPARSE_DIR");
-  c->capture_options.Register(&c->registry);
-  c->options.Register(&c->registry);
-  c->cli = std::make_unique<CliOptions>(sub, &c->registry);
+  AddOptions(sub, c.get());
   sub->callback([c, run] {
     // Nothing is written onto the capture (`-o CAPTURE/calibration.yaml`) or a config it reads.
     OutputGuard guard;
     guard.AddInput(c->capture, "CAPTURE");
-    guard.AddInput(c->from_colmap, "--from-colmap");
     guard.AddOutput(c->output, "-o");
     c->cli->AddPaths(&guard);
     guard.Check();
-    ApplyShortcuts(c.get());
+    ApplyOptions(c.get());
     guard.AddCapture(c->capture, c->capture_options);
     guard.AddInput(c->options.colmap.import_path, "--colmap.import_path");
     guard.AddOutput(c->options.colmap.workspace, "--colmap.workspace");
@@ -158,10 +135,7 @@ void RegisterBatchCommand(CLI::App& app, RunFunction* run) {
   sub->add_option("CAPTURE...", c->captures, "Capture folders")->required()->type_name("PATH");
   sub->add_option("-o,--output-dir", c->output_dir, "Folder for the models (NAME.agm)")->required();
   sub->add_option("-j,--jobs", c->jobs, "Captures built at once")->check(CLI::Range(1, 64));
-  AddShortcuts(sub, &c->build);
-  c->build.capture_options.Register(&c->build.registry);
-  c->build.options.Register(&c->build.registry);
-  c->build.cli = std::make_unique<CliOptions>(sub, &c->build.registry);
+  AddOptions(sub, &c->build);
   sub->callback([c, run] {
     {
       OutputGuard guard;
@@ -169,7 +143,7 @@ void RegisterBatchCommand(CLI::App& app, RunFunction* run) {
       c->build.cli->AddPaths(&guard);
       guard.Check();
     }
-    ApplyShortcuts(&c->build);
+    ApplyOptions(&c->build);
     OutputGuard guard;
     for (const std::string& capture : c->captures) {
       guard.AddCapture(capture, c->build.capture_options);

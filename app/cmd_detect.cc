@@ -23,6 +23,7 @@
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/model_io.h"
+#include "io/numeric.h"
 #include "io/options.h"
 #include "io/output_guard.h"
 #include "modeling/runtime/annotate.h"
@@ -95,9 +96,7 @@ struct DetectState {
   int live_queue = 1;
   bool live_filter = false;
   CaptureOptions capture;
-  DetectorOptions detector;
-  StereoMatchOptions stereo;
-  ArmOptions arm;
+  DetectOptions detect;
   OptionRegistry registry;
   std::unique_ptr<CliOptions> cli;
 };
@@ -135,12 +134,7 @@ void ApplyOptions(DetectState& s) {
     if (!s.annotate.empty()) throw UsageError("--annotate is for captures, not --live");
     if (!(s.live_rate >= 0)) throw UsageError("--live-rate must be >= 0 frames per second");
     if (s.live_queue < 1) throw UsageError("--live-queue must be at least 1");
-    char x = 0;
-    std::istringstream size(s.live_size);
-    if (!(size >> s.live_width >> x >> s.live_height) || x != 'x' || s.live_width <= 0 ||
-        s.live_height <= 0 || !size.eof()) {
-      throw UsageError("--live-size '" + s.live_size + "' is not WIDTHxHEIGHT, e.g. 1280x720");
-    }
+    ParseImageSize(s.live_size, "--live-size", &s.live_width, &s.live_height);
   }
   for (size_t i = 0; i < models; ++i) {
     for (size_t j = i + 1; j < models; ++j) {
@@ -154,8 +148,7 @@ void ApplyOptions(DetectState& s) {
   s.cli->Apply();
   DetectGuard(s).Check();  // Again, with the capture options.
   std::string error;
-  if (!s.detector.Check(&error) || !s.stereo.Check(&error) || !s.arm.Check(&error) ||
-      !s.capture.Check(&error)) {
+  if (!s.detect.Check(&error) || !s.capture.Check(&error)) {
     throw UsageError(error);
   }
 }
@@ -189,12 +182,6 @@ nlohmann::json BadFrameLine(const std::string& name, const std::string& error) {
   return {{"frame", name}, {"error", error}};
 }
 
-double MedianOf(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 // `detect --live`: frames from a live source through the streaming detector; result lines as
 // for a capture (plus latency_ms, timestamp_s, dropped_before), a status line per second on
 // stderr, Ctrl-C ends the run normally.
@@ -209,8 +196,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
   lo.width = s.live_width;
   lo.height = s.live_height;
   const auto source = LiveSource::Open(s.live, lo);
-  auto detector =
-      std::make_unique<Detector>(models, source->calibration(), s.detector, s.stereo, s.arm);
+  auto detector = std::make_unique<Detector>(models, source->calibration(), s.detect);
   // The "ros" poses: stamped with the source's clock, in the frame asked for or a ROS-style name.
   const std::string ros_frame_id =
       !s.ros_frame_id.empty() ? s.ros_frame_id : std::string("left_camera_optical_frame");
@@ -310,7 +296,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
         std::snprintf(buf, sizeof(buf),
                       "live: %.1f fps, latency %.0f ms (median), dropped %zu (%zu in total), "
                       "found in %.0f %% of frames",
-                      counters.second_results / span_s, MedianOf(counters.second_latency_ms),
+                      counters.second_results / span_s, Median(counters.second_latency_ms),
                       dropped - last_dropped, dropped,
                       counters.second_results
                           ? 100.0 * counters.second_found / counters.second_results
@@ -342,7 +328,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
        << " frames from the source, " << st.processed << " processed, " << dropped << " dropped ("
        << skipped_total << " by the source, " << st.dropped << " waiting for the detector); "
        << (wall_s > 0 ? st.processed / wall_s : 0) << " fps, median latency "
-       << MedianOf(counters.latency_ms) << " ms\n";
+       << Median(counters.latency_ms) << " ms\n";
   nlohmann::json summary = {{"live", s.live},
                             {"source", source->description()},
                             {"interrupted", interrupted},
@@ -352,7 +338,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
                             {"dropped_by_source", skipped_total},
                             {"dropped_waiting", st.dropped},
                             {"fps", wall_s > 0 ? st.processed / wall_s : 0},
-                            {"median_latency_ms", MedianOf(counters.latency_ms)},
+                            {"median_latency_ms", Median(counters.latency_ms)},
                             {"bad_frames", counters.bad},
                             {"models", nlohmann::json::array()}};
   for (size_t m = 0; m < models.size(); ++m) {
@@ -374,7 +360,7 @@ int RunDetectLive(DetectState& s, CommandContext& context) {
 
 int RunDetect(DetectState& s, CommandContext& context) {
   if (s.cli->wrote_config()) return 0;
-  if (s.no_window) s.detector.moving_window = false;
+  if (s.no_window) s.detect.detector.moving_window = false;
   if (!s.live.empty()) return RunDetectLive(s, context);
   const std::string capture_path = s.inputs.back();
   const std::vector<std::string> model_files(s.inputs.begin(), s.inputs.end() - 1);
@@ -382,7 +368,7 @@ int RunDetect(DetectState& s, CommandContext& context) {
   for (const std::string& file : model_files) models.push_back(ReadModel(file));
   const auto capture = Capture::Open(capture_path, s.capture);
   for (const auto& w : capture->warnings()) context.Warn(w);
-  Detector detector(models, capture->calibration(), s.detector, s.stereo, s.arm);
+  Detector detector(models, capture->calibration(), s.detect);
   if (!s.annotate.empty()) std::filesystem::create_directories(s.annotate);
   GroundTruth gt;
   if (!s.ground_truth.empty()) gt = ReadGroundTruth(s.ground_truth);
@@ -566,9 +552,7 @@ void RegisterDetectCommand(CLI::App& app, RunFunction* run) {
                 "--live: also a constant-velocity filtered pose per line (\"filtered\", beside "
                 "the raw pose; restarted when the object is lost)");
   state->capture.Register(&state->registry);
-  state->detector.Register(&state->registry);
-  state->stereo.Register(&state->registry);
-  state->arm.Register(&state->registry);
+  state->detect.Register(&state->registry);
   state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
   cmd->callback([run, state] {
     ApplyOptions(*state);

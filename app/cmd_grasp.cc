@@ -84,9 +84,6 @@ std::string GraspLine(const Grasp& g) {
 struct SuggestCommand {
   std::string model_path;
   std::string output;
-  std::string gripper_width;
-  double friction = 0;
-  int top = 0;
   bool write = false;
   std::string camera_from_object_text;
   GraspSuggestOptions options;
@@ -165,13 +162,6 @@ void RegisterSuggest(CLI::App* grasp, RunFunction* run) {
   CLI::App* sub = grasp->add_subcommand(
       "suggest", "Suggest antipodal grasps for a parallel gripper, ranked by score");
   sub->add_option("MODEL", cmd->model_path, "Model file (.agm)")->required()->type_name("FILE");
-  sub->add_option("--gripper-width", cmd->gripper_width,
-                  "Largest gripper opening: metres or with a unit, 120mm (shortcut for "
-                  "--gripper.max_opening_m)")
-      ->type_name("LENGTH");
-  sub->add_option("--friction", cmd->friction,
-                  "Friction coefficient mu (shortcut for --grasp.friction)");
-  sub->add_option("--top", cmd->top, "Number of suggestions (shortcut for --grasp.top)");
   sub->add_flag("--write", cmd->write, "Add the suggestions to the model and save it (atomic)");
   sub->add_option("-o,--output", cmd->output, "With --write: save to this file instead of MODEL");
   sub->add_option("--camera-from-object", cmd->camera_from_object_text,
@@ -179,6 +169,10 @@ void RegisterSuggest(CLI::App* grasp, RunFunction* run) {
                   "(12 or 16 row-major numbers, m)");
   sub->fallthrough();
   cmd->cli = std::make_unique<CliOptions>(sub, &cmd->registry);
+  cmd->cli->AddShortcut(sub, "--gripper-width", "gripper.max_opening_m",
+                        "Largest gripper opening: metres or with a unit, 120mm");
+  cmd->cli->AddShortcut(sub, "--friction", "grasp.friction", "Friction coefficient mu");
+  cmd->cli->AddShortcut(sub, "--top", "grasp.top", "Number of suggestions");
   sub->callback([cmd, sub, run] {
     // With --write the model is saved in place (or to -o) on purpose; it is then an output, so a
     // --write-config onto it is refused like any other collision. Without --write it is an input.
@@ -194,11 +188,6 @@ void RegisterSuggest(CLI::App* grasp, RunFunction* run) {
     cmd->cli->AddPaths(&guard);
     guard.Check();
     cmd->cli->Apply();
-    if (sub->count("--gripper-width")) {  // The registry's parsing and range, units allowed.
-      OptionRegistry::SetFromText(*cmd->registry.Find("gripper.max_opening_m"), cmd->gripper_width);
-    }
-    if (sub->count("--friction")) cmd->options.friction = cmd->friction;
-    if (sub->count("--top")) cmd->options.top = cmd->top;
     if (!cmd->camera_from_object_text.empty()) {
       const Eigen::VectorXd v =
           ParseNumbers(cmd->camera_from_object_text, "--camera-from-object", 12, 16);

@@ -1,5 +1,4 @@
 // aerograsp synth OUT: renders a stereo test capture with ground truth (modeling/synth/synth.h).
-#include <cstdio>
 #include <memory>
 #include <sstream>
 
@@ -17,19 +16,8 @@ struct SynthCommandState {
   OptionRegistry registry;
   std::unique_ptr<CliOptions> cli;
   std::string out;
-  std::string size = "1280x720";
   bool force = false;
 };
-
-void ParseSize(const std::string& text, int* width, int* height) {
-  int w = 0, h = 0;
-  char x = 0, extra = 0;
-  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
-    throw Error("--size: cannot read '" + text + "' as WIDTHxHEIGHT (e.g. 1280x720)");
-  }
-  *width = w;
-  *height = h;
-}
 
 }  // namespace
 
@@ -38,25 +26,21 @@ void RegisterSynthCommand(CLI::App& app, RunFunction* run) {
   CLI::App* cmd = app.add_subcommand(
       "synth", "Render a stereo test capture of a textured object with ground truth (gt.json)");
   cmd->add_option("OUT", state->out, "Output capture folder")->required()->type_name("DIR");
-  cmd->add_option("--kind", state->options.kind,
-                  "model (orbit, plain table) | random | approach | turntable (fixed rig, the "
-                  "object turns on a disc in a textured room, a hand moves through)")
-      ->check(CLI::IsMember({"model", "random", "approach", "turntable"}))
-      ->capture_default_str();
-  cmd->add_option("--object", state->options.object, "box | can | plainbox")
-      ->check(CLI::IsMember({"box", "can", "plainbox"}))
-      ->capture_default_str();
-  cmd->add_option("--frames", state->options.frames,
-                  "Number of stereo frames (0: 48 for model and turntable, 40 for random, 30 for "
-                  "approach)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  cmd->add_option("--size", state->size, "Image size WIDTHxHEIGHT")->capture_default_str();
-  cmd->add_option("--seed", state->options.seed, "Seed of scene, poses, exposure and noise")
-      ->capture_default_str();
   cmd->add_flag("--force", state->force, "Replace a non-empty existing OUT");
   state->options.Register(&state->registry);
   state->cli = std::make_unique<CliOptions>(cmd, &state->registry);
+  CliOptions& cli = *state->cli;
+  cli.AddShortcut(cmd, "--kind", "synth.kind", "What to render");
+  cli.AddShortcut(cmd, "--object", "synth.object", "The object");
+  cli.AddShortcut(cmd, "--frames", "synth.frames", "Number of stereo frames (0: the kind's)");
+  cli.AddShortcut(cmd, "--size", {"synth.width", "synth.height"}, "Image size WIDTHxHEIGHT",
+                  [](const std::string& text) {
+                    int w = 0, h = 0;
+                    ParseImageSize(text, "--size", &w, &h, 32, 8192);
+                    return std::vector<std::string>{std::to_string(w), std::to_string(h)};
+                  })
+      ->type_name("WxH");
+  cli.AddShortcut(cmd, "--seed", "synth.seed", "Seed of scene, poses, exposure and noise");
 
   cmd->callback([run, state] {
     // OUT is replaced as a whole (with --force): the --config read and the --write-config written
@@ -65,30 +49,30 @@ void RegisterSynthCommand(CLI::App& app, RunFunction* run) {
     guard.AddOutput(state->out, "OUT", /*replaces_folder=*/true);
     state->cli->AddPaths(&guard);
     guard.Check();
-    ParseSize(state->size, &state->options.width, &state->options.height);
     state->cli->Apply();
     std::string error;
-    if (!state->options.Check(&error)) throw Error(error);
+    if (!state->options.Check(&error)) throw UsageError(error);
     *run = [state](CommandContext& context) -> int {
       const SynthOptions& o = state->options;
       const SynthCaptureSummary s =
           RenderSynthCapture(o, state->out, state->force, context.progress());
       std::ostringstream text;
       text << "synth: " << s.frames << " stereo frames " << o.width << "x" << o.height << " of a "
-           << o.object << " (kind " << o.kind << ", seed " << o.seed << "), "
-           << s.frames_with_object << " with the object, " << s.frames_occluded << " occluded\n"
+           << ChoiceName(o.object) << " (kind " << ChoiceName(o.kind) << ", seed " << o.seed
+           << "), " << s.frames_with_object << " with the object, " << s.frames_occluded
+           << " occluded\n"
            << "  wrote " << s.path << "/{calibration.yaml, left/, right/, gt.json} in " << s.seconds
            << " s (" << s.seconds_per_frame << " s per frame)\n";
       context.Print(text.str());
       context.EmitJson({{"command", "synth"},
                         {"output", s.path},
-                        {"kind", o.kind},
-                        {"object", o.object},
+                        {"kind", ChoiceName(o.kind)},
+                        {"object", ChoiceName(o.object)},
                         {"seed", o.seed},
                         {"frames", s.frames},
                         {"width", o.width},
                         {"height", o.height},
-                        {"format", o.format},
+                        {"format", ChoiceName(o.format)},
                         {"frames_with_object", s.frames_with_object},
                         {"frames_occluded", s.frames_occluded},
                         {"seconds", s.seconds},

@@ -28,16 +28,22 @@ find_library(RosbagStorage_SERIALIZATION_LIBRARY roscpp_serialization)
 find_library(RosbagStorage_ROSTIME_LIBRARY rostime)
 find_library(RosbagStorage_CPP_COMMON_LIBRARY cpp_common)
 find_library(RosbagStorage_CONSOLE_BRIDGE_LIBRARY console_bridge)
+# Chunk decompression, to check a chunk's records before the library reads them.
+find_path(RosbagStorage_ROSLZ4_INCLUDE_DIR roslz4/lz4s.h)
+find_library(RosbagStorage_ROSLZ4_LIBRARY roslz4)
+find_library(RosbagStorage_BZ2_LIBRARY bz2)
 
 include(FindPackageHandleStandardArgs)
 find_package_handle_standard_args(RosbagStorage
   REQUIRED_VARS RosbagStorage_LIBRARY RosbagStorage_INCLUDE_DIR
     RosbagStorage_SENSOR_MSGS_INCLUDE_DIR ${_rosbag_extra_dirs}
     RosbagStorage_SERIALIZATION_LIBRARY RosbagStorage_ROSTIME_LIBRARY
-    RosbagStorage_CPP_COMMON_LIBRARY RosbagStorage_CONSOLE_BRIDGE_LIBRARY)
+    RosbagStorage_CPP_COMMON_LIBRARY RosbagStorage_CONSOLE_BRIDGE_LIBRARY
+    RosbagStorage_ROSLZ4_INCLUDE_DIR RosbagStorage_ROSLZ4_LIBRARY RosbagStorage_BZ2_LIBRARY)
 
 if(RosbagStorage_FOUND AND NOT TARGET RosbagStorage::RosbagStorage)
-  set(_rosbag_dirs ${RosbagStorage_INCLUDE_DIR} ${RosbagStorage_SENSOR_MSGS_INCLUDE_DIR})
+  set(_rosbag_dirs ${RosbagStorage_INCLUDE_DIR} ${RosbagStorage_SENSOR_MSGS_INCLUDE_DIR}
+    ${RosbagStorage_ROSLZ4_INCLUDE_DIR})
   foreach(_var ${_rosbag_extra_dirs})
     list(APPEND _rosbag_dirs ${${_var}})
   endforeach()
@@ -45,9 +51,10 @@ if(RosbagStorage_FOUND AND NOT TARGET RosbagStorage::RosbagStorage)
   add_library(RosbagStorage::RosbagStorage INTERFACE IMPORTED)
   set_target_properties(RosbagStorage::RosbagStorage PROPERTIES
     INTERFACE_INCLUDE_DIRECTORIES "${_rosbag_dirs}"
-    INTERFACE_LINK_LIBRARIES "${RosbagStorage_LIBRARY};${RosbagStorage_SERIALIZATION_LIBRARY};${RosbagStorage_ROSTIME_LIBRARY};${RosbagStorage_CPP_COMMON_LIBRARY};${RosbagStorage_CONSOLE_BRIDGE_LIBRARY}")
+    INTERFACE_LINK_LIBRARIES "${RosbagStorage_LIBRARY};${RosbagStorage_SERIALIZATION_LIBRARY};${RosbagStorage_ROSTIME_LIBRARY};${RosbagStorage_CPP_COMMON_LIBRARY};${RosbagStorage_CONSOLE_BRIDGE_LIBRARY};${RosbagStorage_ROSLZ4_LIBRARY};${RosbagStorage_BZ2_LIBRARY}")
 endif()
 mark_as_advanced(RosbagStorage_INCLUDE_DIR RosbagStorage_SENSOR_MSGS_INCLUDE_DIR
   ${_rosbag_extra_dirs} RosbagStorage_LIBRARY RosbagStorage_SERIALIZATION_LIBRARY
   RosbagStorage_ROSTIME_LIBRARY RosbagStorage_CPP_COMMON_LIBRARY
-  RosbagStorage_CONSOLE_BRIDGE_LIBRARY)
+  RosbagStorage_CONSOLE_BRIDGE_LIBRARY RosbagStorage_ROSLZ4_INCLUDE_DIR RosbagStorage_ROSLZ4_LIBRARY
+  RosbagStorage_BZ2_LIBRARY)

@@ -718,14 +718,7 @@ bool IsEurocMav0(const fs::path& dir) {
 }  // namespace
 
 bool CaptureOptions::Check(std::string* error) const {
-  if (!(calib_unit > 0) || !std::isfinite(calib_unit)) {
-    if (error) *error = "capture.calib_unit must be positive (metres per calibration unit)";
-    return false;
-  }
-  if (!(stamp_tolerance_ms >= 0) || !std::isfinite(stamp_tolerance_ms)) {
-    if (error) *error = "capture.stamp_tolerance_ms must be >= 0 (milliseconds)";
-    return false;
-  }
+  if (!CheckRegistered(*this, error)) return false;
   if (left_topic.empty() != right_topic.empty()) {
     if (error) *error = "capture.left_topic and capture.right_topic must be given together";
     return false;
@@ -737,7 +730,7 @@ void CaptureOptions::Register(OptionRegistry* registry) {
   registry
       ->Add("capture.calib_unit", &calib_unit,
             "Metres per unit of the calibration's T (stereo_calib: one chessboard square)")
-      .Min(0);
+      .Range(1e-9, 1e9);
   registry->Add("capture.left_video", &left_video,
                 "Left camera's video file of a two-video capture (relative to the capture folder)");
   registry->Add(

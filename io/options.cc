@@ -66,6 +66,12 @@ void SetInt(const OptionRegistry::Entry& e, const std::string& text) {
   *static_cast<int*>(e.target) = static_cast<int>(v);
 }
 
+std::string ChoicesText(const OptionRegistry::Entry& e) {
+  std::string all;
+  for (const auto& c : e.choices) all += (all.empty() ? "" : ", ") + c;
+  return all;
+}
+
 OptionRegistry::Entry MakeEntry(const std::string& name, const std::string& help,
                                 OptionRegistry::Kind kind, void* target) {
   OptionRegistry::Entry e;
@@ -116,9 +122,66 @@ OptionRegistry::Entry& OptionRegistry::Add(const std::string& name, std::string*
 OptionRegistry::Entry& OptionRegistry::AddChoice(const std::string& name, std::string* target,
                                                  const std::vector<std::string>& choices,
                                                  const std::string& help) {
-  Entry e = MakeEntry(name, help, Kind::kChoice, target);
+  return AddChoiceEntry(
+      name, help, choices,
+      [target, choices] {
+        const auto it = std::find(choices.begin(), choices.end(), *target);
+        return it == choices.end() ? -1 : static_cast<int>(it - choices.begin());
+      },
+      [target, choices](int i) { *target = choices[static_cast<size_t>(i)]; });
+}
+
+OptionRegistry::Entry& OptionRegistry::AddChoiceEntry(const std::string& name,
+                                                      const std::string& help,
+                                                      const std::vector<std::string>& choices,
+                                                      std::function<int()> index,
+                                                      std::function<void(int)> set_index) {
+  Entry e = MakeEntry(name, help, Kind::kChoice, nullptr);
   e.choices = choices;
+  e.choice_index = std::move(index);
+  e.set_choice_index = std::move(set_index);
   return AddEntry(std::move(e));
+}
+
+bool OptionRegistry::CheckValues(std::string* error) const {
+  for (const Entry& e : entries_) {
+    try {
+      switch (e.kind) {
+        case Kind::kInt: {
+          const auto [lo, hi] = IntRange(e);
+          const int v = *static_cast<int*>(e.target);
+          if (v < lo || v > hi) {
+            throw UsageError("option " + e.name + ": value " + std::to_string(v) + " is outside " +
+                             IntRangeText(e));
+          }
+          break;
+        }
+        case Kind::kDouble: {
+          const double v = *static_cast<double*>(e.target);
+          if (!std::isfinite(v)) {
+            throw UsageError("option " + e.name + ": value " + FormatDouble(v) +
+                             " is not a finite number");
+          }
+          CheckRange(e, v);
+          break;
+        }
+        case Kind::kChoice: {
+          const int i = e.choice_index();
+          if (i < 0 || i >= static_cast<int>(e.choices.size())) {
+            throw UsageError("option " + e.name + ": the value is not one of " + ChoicesText(e));
+          }
+          break;
+        }
+        case Kind::kBool:
+        case Kind::kString:
+          break;
+      }
+    } catch (const UsageError& err) {
+      if (error) *error = err.what();
+      return false;
+    }
+  }
+  return true;
 }
 
 const OptionRegistry::Entry* OptionRegistry::Find(const std::string& name) const {
@@ -137,8 +200,12 @@ std::string OptionRegistry::ValueText(const Entry& e) {
     case Kind::kDouble:
       return FormatDouble(*static_cast<double*>(e.target));
     case Kind::kString:
-    case Kind::kChoice:
       return *static_cast<std::string*>(e.target);
+    case Kind::kChoice: {
+      const int i = e.choice_index();
+      return i >= 0 && i < static_cast<int>(e.choices.size()) ? e.choices[static_cast<size_t>(i)]
+                                                              : std::string("?");
+    }
   }
   return {};
 }
@@ -181,14 +248,11 @@ void OptionRegistry::SetFromText(const Entry& e, const std::string& text) {
       return;
     }
     case Kind::kChoice: {
-      bool ok = false;
-      for (const auto& c : e.choices) ok = ok || c == text;
-      if (!ok) {
-        std::string all;
-        for (const auto& c : e.choices) all += (all.empty() ? "" : ", ") + c;
-        throw UsageError("option " + e.name + ": '" + text + "' is not one of " + all);
+      const auto it = std::find(e.choices.begin(), e.choices.end(), text);
+      if (it == e.choices.end()) {
+        throw UsageError("option " + e.name + ": '" + text + "' is not one of " + ChoicesText(e));
       }
-      *static_cast<std::string*>(e.target) = text;
+      e.set_choice_index(static_cast<int>(it - e.choices.begin()));
       return;
     }
     case Kind::kString:
@@ -213,7 +277,7 @@ nlohmann::json OptionRegistry::ToJson() const {
         break;
       case Kind::kString:
       case Kind::kChoice:
-        slot = *static_cast<std::string*>(e.target);
+        slot = ValueText(e);
         break;
     }
   }
@@ -293,7 +357,7 @@ void OptionRegistry::SaveFile(const std::string& path) const {
   // JSON holds only UTF-8 text: a value given on the command line in another encoding (a Latin-1
   // path) is refused here, naming the option, rather than failing inside the JSON writer.
   for (const Entry& e : entries_) {
-    if (e.kind != Kind::kString && e.kind != Kind::kChoice) continue;
+    if (e.kind != Kind::kString) continue;
     try {
       nlohmann::json(*static_cast<std::string*>(e.target)).dump();
     } catch (const nlohmann::json::type_error&) {

@@ -1,5 +1,6 @@
 #include "io/options.h"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -241,6 +242,67 @@ TEST(Units, LengthOptionsTakeUnitsOnTheCommandLineAndInConfigs) {
   EXPECT_DOUBLE_EQ(width_m, 0.09);
   r.FromJson(nlohmann::json::parse(R"({"gripper": {"max_opening_m": 0.08}})"), "c.json");
   EXPECT_DOUBLE_EQ(width_m, 0.08);
+}
+
+// A choice option declared as an enum: names from ChoiceNames, text and JSON by name.
+enum class Shade { kLight, kDark, kPitchBlack };
+const std::vector<std::string>& ChoiceNames(Shade) {
+  static const std::vector<std::string> names{"light", "dark", "pitch-black"};
+  return names;
+}
+
+struct Painted {
+  Shade shade = Shade::kDark;
+  double gloss = 0.5;
+  int coats = 2;
+  void Register(OptionRegistry* r) {
+    r->AddChoice("paint.shade", &shade, "the shade");
+    r->Add("paint.gloss", &gloss, "gloss").Range(0, 1);
+    r->Add("paint.coats", &coats, "coats").Range(1, 5);
+  }
+};
+
+TEST(OptionRegistry, EnumChoicesReadAndWriteTheirNames) {
+  Painted p;
+  OptionRegistry r;
+  p.Register(&r);
+  const OptionRegistry::Entry& e = *r.Find("paint.shade");
+  EXPECT_EQ(e.kind, OptionRegistry::Kind::kChoice);
+  EXPECT_EQ(e.choices, ChoiceNames(Shade{}));
+  EXPECT_EQ(e.default_text, "dark");
+  OptionRegistry::SetFromText(e, "pitch-black");
+  EXPECT_EQ(p.shade, Shade::kPitchBlack);
+  EXPECT_EQ(r.ToJson()["paint"]["shade"], "pitch-black");
+  r.FromJson(nlohmann::json{{"paint", {{"shade", "light"}}}}, "cfg.json");
+  EXPECT_EQ(p.shade, Shade::kLight);
+  EXPECT_EQ(UsageMessage([&] { OptionRegistry::SetFromText(e, "grey"); }),
+            "option paint.shade: 'grey' is not one of light, dark, pitch-black");
+  EXPECT_EQ(p.shade, Shade::kLight);
+  EXPECT_EQ(ChoiceName(Shade::kPitchBlack), "pitch-black");
+  EXPECT_EQ(ChoiceFromName<Shade>("dark"), Shade::kDark);
+  EXPECT_THROW(ChoiceFromName<Shade>("Dark"), Error);
+}
+
+TEST(OptionRegistry, CheckRegisteredTestsValuesAgainstTheirRegistration) {
+  Painted p;
+  std::string error;
+  EXPECT_TRUE(CheckRegistered(p, &error)) << error;
+  p.gloss = 1.5;
+  EXPECT_FALSE(CheckRegistered(p, &error));
+  EXPECT_EQ(error, "option paint.gloss: value 1.5 is outside [0, 1]");
+  p.gloss = std::nan("");
+  EXPECT_FALSE(CheckRegistered(p, &error));
+  EXPECT_EQ(error, "option paint.gloss: value nan is not a finite number");
+  p = Painted();
+  p.coats = 0;
+  EXPECT_FALSE(CheckRegistered(p, &error));
+  EXPECT_EQ(error, "option paint.coats: value 0 is outside [1, 5]");
+  p = Painted();
+  p.shade = static_cast<Shade>(3);
+  EXPECT_FALSE(CheckRegistered(p, &error));
+  EXPECT_EQ(error, "option paint.shade: the value is not one of light, dark, pitch-black");
+  // The registry checks a copy: the options themselves are untouched.
+  EXPECT_EQ(static_cast<int>(p.shade), 3);
 }
 
 }  // namespace

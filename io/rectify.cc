@@ -10,6 +10,7 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/numeric.h"
 #include "io/image_file.h"
 #include "io/options.h"
 #include "io/progress.h"
@@ -27,12 +28,7 @@ void Remap(const cv::Mat& image, const cv::Mat& map1, const cv::Mat& map2, int w
   cv::remap(image, *rectified, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
 }
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 }  // namespace
 
@@ -86,22 +82,16 @@ void RectifiedStereo::RectifyRight(const cv::Mat& image, cv::Mat* rectified) con
 }
 
 bool RectificationCheckOptions::Check(std::string* error) const {
-  std::string e;
-  if (num_pairs < 1) e = "rectification_check.num_pairs must be at least 1";
-  if (max_features < 10) e = "rectification_check.max_features must be at least 10";
-  if (!(ratio > 0 && ratio <= 1)) e = "rectification_check.ratio must be in (0, 1]";
-  if (!(max_abs_dy_px > 0)) e = "rectification_check.max_abs_dy_px must be positive";
-  if (error) *error = e;
-  return e.empty();
+  return CheckRegistered(*this, error);
 }
 
 void RectificationCheckOptions::Register(OptionRegistry* r) {
   r->Add("rectification_check.num_pairs", &num_pairs, "Frames used to check rectification").Min(1);
   r->Add("rectification_check.max_features", &max_features, "SIFT features per image").Min(10);
-  r->Add("rectification_check.ratio", &ratio, "Lowe ratio for a match").Range(0, 1);
+  r->Add("rectification_check.ratio", &ratio, "Lowe ratio for a match").Range(0.01, 1);
   r->Add("rectification_check.max_abs_dy_px", &max_abs_dy_px,
          "Matches with a larger row difference are mismatches, px")
-      .Min(0);
+      .Min(0.01);
 }
 
 void MeasureRowDifferences(const cv::Mat& left_rect, const cv::Mat& right_rect,
@@ -145,8 +135,8 @@ RectificationCheck CheckRectification(const Capture& capture, const RectifiedSte
   RectificationCheck check;
   check.num_pairs = n;
   check.num_matches = abs_dy.size();
-  check.median_abs_dy_px = Quantile(abs_dy, 0.5);
-  check.p90_abs_dy_px = Quantile(abs_dy, 0.9);
+  check.median_abs_dy_px = Percentile(abs_dy, 50, kNaN);
+  check.p90_abs_dy_px = Percentile(abs_dy, 90, kNaN);
   return check;
 }
 

@@ -14,9 +14,11 @@
 #include <mutex>
 #include <vector>
 
+#include <bzlib.h>
 #include <console_bridge/console.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <roslz4/lz4s.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
@@ -42,9 +44,85 @@ std::string TimeText(const ros::Time& t) {
 // The largest chunk (uncompressed) accepted: the library allocates what a chunk header says.
 constexpr uint64_t kMaxChunkBytes = 1ull << 30;
 
-// Checks the version line and every record's lengths before the library reads the file: it
-// allocates what the lengths say and does not say where a file ends too early. Throws Error with
-// the offsets for a file that is not a complete format 2.0 bag.
+// The fields of a record header that the checks need ("op", "index_pos", "size",
+// "compression"); throws Error (naming `where`) when a field's length runs past the header.
+struct RecordFields {
+  int op = -1;
+  uint64_t index_pos = 0;
+  uint32_t size = 0;
+  std::string compression;
+};
+
+RecordFields ParseRecordHeader(const char* header, size_t length, const std::string& where) {
+  RecordFields r;
+  for (size_t at = 0; at < length;) {
+    uint32_t n = 0;
+    if (length - at < 4) throw Error(where + " has a bad header (a field length is cut off)");
+    std::memcpy(&n, header + at, 4);
+    at += 4;
+    if (n > length - at) throw Error(where + " has a bad header (a field runs past its end)");
+    const std::string field(header + at, n);
+    at += n;
+    const size_t eq = field.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
+    if (name == "op" && value.size() == 1) r.op = static_cast<uint8_t>(value[0]);
+    if (name == "index_pos" && value.size() == 8) std::memcpy(&r.index_pos, value.data(), 8);
+    if (name == "size" && value.size() == 4) std::memcpy(&r.size, value.data(), 4);
+    if (name == "compression") r.compression = value;
+  }
+  return r;
+}
+
+// Checks the records inside one chunk (`data`: its bytes as stored, `fields`: its header):
+// decompressed as the library will, every record's header and data lie inside the chunk and its
+// header fields inside the header. The library trusts these lengths and reads past its buffer.
+void CheckChunkRecords(const std::string& data, const RecordFields& fields,
+                       const std::string& where) {
+  std::string plain;
+  if (fields.compression == "none") {
+    plain = data;
+  } else if (fields.compression == "lz4" || fields.compression == "bz2") {
+    plain.resize(fields.size);
+    unsigned int out = fields.size;
+    std::string in = data;  // The decompressors take non-const input.
+    const bool ok =
+        fields.compression == "lz4"
+            ? roslz4_buffToBuffDecompress(in.data(), static_cast<unsigned int>(in.size()),
+                                          plain.data(), &out) == ROSLZ4_OK
+            : BZ2_bzBuffToBuffDecompress(plain.data(), &out, in.data(),
+                                         static_cast<unsigned int>(in.size()), 0, 0) == BZ_OK;
+    if (!ok) throw Error(where + ": its " + fields.compression + " data does not decompress");
+    plain.resize(out);
+  } else {
+    throw Error(where + ": unknown compression '" + fields.compression + "'");
+  }
+  if (plain.size() != fields.size) {
+    throw Error(where + " holds " + std::to_string(plain.size()) + " bytes, its header says " +
+                std::to_string(fields.size));
+  }
+  for (size_t pos = 0; pos < plain.size();) {
+    const std::string record = where + ": the record at byte " + std::to_string(pos);
+    uint32_t header_len = 0, data_len = 0;
+    if (plain.size() - pos < 4) throw Error(record + " is cut off");
+    std::memcpy(&header_len, plain.data() + pos, 4);
+    if (plain.size() - pos - 4 < static_cast<uint64_t>(header_len) + 4) {
+      throw Error(record + " (header of " + std::to_string(header_len) + " bytes) runs past it");
+    }
+    ParseRecordHeader(plain.data() + pos + 4, header_len, record);
+    std::memcpy(&data_len, plain.data() + pos + 4 + header_len, 4);
+    if (plain.size() - pos - 8 - header_len < data_len) {
+      throw Error(record + " (" + std::to_string(header_len) + " + " + std::to_string(data_len) +
+                  " bytes) runs past it");
+    }
+    pos += 8 + static_cast<uint64_t>(header_len) + data_len;
+  }
+}
+
+// Checks the version line and every record's lengths before the library reads the file, the
+// records inside chunks included: it allocates what the lengths say, and reads past its buffers
+// and does not say where a file ends too early. Throws Error with the offsets for a file that is
+// not a complete format 2.0 bag.
 void CheckBagRecords(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open the bag file");
@@ -80,27 +158,13 @@ void CheckBagRecords(const std::string& path) {
       throw truncated(pos, "the record (" + std::to_string(header_len) + " + " +
                                std::to_string(data_len) + " bytes) starts");
     }
-    int op = -1;
-    uint64_t value64 = 0;
-    uint32_t chunk_size = 0;
-    for (size_t at = 0; at + 4 <= header.size();) {
-      uint32_t n = 0;
-      std::memcpy(&n, header.data() + at, 4);
-      at += 4;
-      if (n > header.size() - at)
-        throw Error(path + ": the record at byte " + std::to_string(pos) + " has a bad header");
-      const std::string field = header.substr(at, n);
-      at += n;
-      const size_t eq = field.find('=');
-      if (eq == std::string::npos) continue;
-      const std::string name = field.substr(0, eq), value = field.substr(eq + 1);
-      if (name == "op" && value.size() == 1) op = static_cast<uint8_t>(value[0]);
-      if (name == "index_pos" && value.size() == 8) std::memcpy(&value64, value.data(), 8);
-      if (name == "size" && value.size() == 4) std::memcpy(&chunk_size, value.data(), 4);
-    }
+    const std::string where = path + ": the record at byte " + std::to_string(pos);
+    const RecordFields fields = ParseRecordHeader(header.data(), header.size(), where);
+    const int op = fields.op;
+    const uint32_t chunk_size = fields.size;
     if (pos == 13) {
       if (op != 0x03) throw Error(path + ": the record at byte 13 is not the bag's file header");
-      index_pos = value64;
+      index_pos = fields.index_pos;
       if (index_pos == 0) {
         throw Error(path +
                     ": the bag has no index (it was not closed: the recording was cut "
@@ -116,6 +180,11 @@ void CheckBagRecords(const std::string& path) {
       throw Error(path + ": the chunk at byte " + std::to_string(pos) + " claims " +
                   std::to_string(chunk_size) + " bytes uncompressed (at most " +
                   std::to_string(kMaxChunkBytes) + " are read)");
+    }
+    if (op == 0x05) {
+      std::string data(data_len, '\0');
+      in.read(&data[0], data_len);
+      CheckChunkRecords(data, fields, path + ": the chunk at byte " + std::to_string(pos));
     }
     pos += 8 + static_cast<uint64_t>(header_len) + data_len;
   }

@@ -3,6 +3,7 @@
 // capture's frames and calibration; bad bags give clear errors.
 #include "io/ros1_bag.h"
 
+#include <cstring>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -263,6 +264,31 @@ TEST(Ros1Bag, CorruptedBytesGiveErrorsNotCrashes) {
   }
   EXPECT_GT(errors, 0u);
   EXPECT_GT(opened, 0u);  // Bytes inside the JPEG data, say.
+}
+
+// A record inside a chunk whose header length runs past the chunk: the library would read past
+// its buffer (found by fuzz_ros1_bag); the check before it refuses the bag, naming the chunk.
+TEST(Ros1Bag, ChunkRecordRunningPastTheChunkIsRefused) {
+  TempDir dir;
+  Ros1BagSpec spec;
+  spec.frames = 2;
+  const fs::path bag = dir.path() / "f.bag";
+  Write(bag, spec);
+  std::string bytes = testing_util::ReadFileBytes(bag);
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, bytes.data() + at, 4);
+    return v;
+  };
+  // The file header record at byte 13, then the first chunk: its data starts after its header.
+  const size_t chunk = 13 + 8 + u32(13) + u32(13 + 4 + u32(13));
+  const size_t chunk_data = chunk + 4 + u32(chunk) + 4;
+  const uint32_t huge = 0x40000000;
+  std::memcpy(&bytes[chunk_data], &huge, 4);  // The chunk's first record's header length.
+  const std::string file = dir.Write("bad_chunk.bag", bytes);
+  ExpectError([&] { Capture::Open(file); },
+              {file, "the chunk at byte " + std::to_string(chunk),
+               "the record at byte 0 (header of 1073741824 bytes) runs past it"});
 }
 
 }  // namespace

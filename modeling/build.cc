@@ -10,17 +10,10 @@
 namespace aerograsp {
 
 bool BuildOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (frame_step < 1) return fail("build.frame_step must be at least 1");
-  if (max_descriptors_per_point < 1) return fail("build.max_descriptors_per_point must be >= 1");
-  if (backend != "ceres" && backend != "colmap")
-    return fail("build.backend must be ceres or colmap");
-  return features.Check(error) && stereo.Check(error) && scene.Check(error) &&
-         keyframes.Check(error) && tracks.Check(error) && ba.Check(error) && segment.Check(error) &&
-         colmap.Check(error) && quality.Check(error);
+  // The ranges of every stage's options, then each stage's relations between its options.
+  return CheckRegistered(*this, error) && features.Check(error) && stereo.Check(error) &&
+         scene.Check(error) && keyframes.Check(error) && tracks.Check(error) && ba.Check(error) &&
+         segment.Check(error) && colmap.Check(error) && quality.Check(error);
 }
 
 void BuildOptions::Register(OptionRegistry* r) {
@@ -38,7 +31,7 @@ void BuildOptions::Register(OptionRegistry* r) {
       .Range(0, 256);
   r->Add("build.keep_observations", &keep_observations, "Keep 2D observations in the model");
   r->Add("build.name", &name, "Object name (default: the capture folder's name)");
-  r->AddChoice("build.backend", &backend, {"ceres", "colmap"},
+  r->AddChoice("build.backend", &backend,
                "Triangulation and bundle adjustment: in-process Ceres or the colmap program");
   features.Register(r);
   stereo.Register(r);
@@ -55,7 +48,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   std::string error;
   if (!options.Check(&error)) throw Error(error);
   // A missing colmap program is reported before any work is done.
-  if (options.backend == "colmap" && options.colmap.import_path.empty()) {
+  if (options.backend == BuildBackend::kColmap && options.colmap.import_path.empty()) {
     ResolveColmapProgram(options.colmap.program);
   }
   BuildResult result;
@@ -77,17 +70,17 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   }
   const int n = static_cast<int>(candidates.size());
   FrameExtractor extractor(capture, candidates, options, threads, progress);
-  const bool select = options.keyframes.mode == "auto" && n > 3;
+  const bool select = options.keyframes.mode == KeyframeMode::kAuto && n > 3;
 
   // The kind of capture comes before the keyframes (in a moving-object capture the still room
   // says "no motion"): decided on probe frames spread over the capture, or on all frames when
   // every frame is used.
-  std::string kind = options.scene.mode;
+  SceneMode kind = options.scene.mode;
   SceneReport probe_report;
   bool probed = false;
   if (!select) {
     extractor.PrepareAll();
-  } else if (kind != "static-object") {
+  } else if (kind != SceneMode::kStaticObject) {
     const std::vector<int> positions = SpreadPositions(n, 2 * options.scene.probes);
     BeginStage(progress, "features", positions.size());
     extractor.Prepare(positions);
@@ -101,9 +94,9 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
     probe_report = AnalyseScene(probe_frames, extractor.norm_type(), probe_options, threads,
                                 nullptr, &capture, &probe_indices);
     kind = probe_report.scene;
-    probed = options.scene.mode == "auto";
+    probed = options.scene.mode == SceneMode::kAuto;
     // The keyframes of a moving-object capture are chosen by the object's motion alone.
-    if (kind == "moving-object") {
+    if (kind == SceneMode::kMovingObject) {
       extractor.RemoveStatic(std::make_shared<StaticFeatureTest>(
           probe_frames, positions, extractor.norm_type(), options.scene));
     }
@@ -118,7 +111,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
                            &summary.keyframes);
   } else {
     for (int p = 0; p < n; ++p) keys.push_back(p);
-    summary.keyframes.mode = options.keyframes.mode;
+    summary.keyframes.mode = ChoiceName(options.keyframes.mode);
     summary.keyframes.frames_in = summary.keyframes.frames_examined = summary.keyframes.keyframes =
         n;
   }
@@ -143,7 +136,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
 
   // The scene: in a moving-object capture the static room is removed.
   SceneOptions scene_options = options.scene;
-  if (kind != "auto") scene_options.mode = kind;
+  if (kind != SceneMode::kAuto) scene_options.mode = kind;
   // After a probe pass its edge and motion statistics stand, so the images are not read again.
   SceneReport scene = AnalyseScene(set.frames, set.norm_type, scene_options, threads, progress,
                                    probed ? nullptr : &capture, probed ? nullptr : &set.indices);
@@ -157,8 +150,8 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   summary.scene = scene;
   summary.scene.is_static.clear();
   Message(progress,
-          "scene: " + scene.scene + " (" + std::to_string(scene.features_static) + " of " +
-              std::to_string(scene.features_total) + " features static, " +
+          "scene: " + ChoiceName(scene.scene) + " (" + std::to_string(scene.features_static) +
+              " of " + std::to_string(scene.features_total) + " features static, " +
               std::to_string(static_cast<int>(std::lround(100 * scene.static_edge_fraction))) +
               " % of the image edges still)");
   lap("scene");
@@ -167,7 +160,7 @@ BuildResult BuildModel(const Capture& capture, const BuildOptions& options, Prog
   const double room_fraction =
       scene.features_total ? double(scene.features_static) / scene.features_total : 0.0;
   const std::string room_hint =
-      scene.scene == "moving-object" && room_fraction > 0.5
+      scene.scene == SceneMode::kMovingObject && room_fraction > 0.5
           ? " (moving-object capture: " +
                 std::to_string(static_cast<int>(std::lround(100 * room_fraction))) +
                 " % of the features are the still room, so the object fills too little of the "

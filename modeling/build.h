@@ -28,6 +28,14 @@ namespace aerograsp {
 class OptionRegistry;
 class Progress;
 
+// Triangulation and bundle adjustment: in-process with Ceres ("ceres") or by the colmap program
+// ("colmap").
+enum class BuildBackend { kCeres, kColmap };
+inline const std::vector<std::string>& ChoiceNames(BuildBackend) {
+  static const std::vector<std::string> names{"ceres", "colmap"};
+  return names;
+}
+
 struct BuildOptions {
   // Use every n-th frame of the capture.
   int frame_step = 1;
@@ -44,8 +52,7 @@ struct BuildOptions {
   bool keep_observations = true;
   // Object name (default: the capture folder's name).
   std::string name;
-  // Triangulation and bundle adjustment: "ceres" (in-process) or "colmap" (the colmap program).
-  std::string backend = "ceres";
+  BuildBackend backend = BuildBackend::kCeres;
 
   FeatureOptions features;
   StereoMatchOptions stereo;

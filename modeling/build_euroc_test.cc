@@ -17,14 +17,14 @@ TEST(BuildModelEuroc, ModelIsMetricAndCameraNearlyStatic) {
   auto capture = Capture::Open(kEuroc);
   BuildOptions options;
   options.frame_step = 3;
-  options.segment.mode = "none";  // A room, not an object on a table.
+  options.segment.mode = SegmentMode::kNone;  // A room, not an object on a table.
   // The camera is (nearly) still over a still room: to auto that is a moving-object capture with
   // nothing moving, and to the quality report views that do not turn around an object. Both are
   // right; this test wants the room itself.
-  options.scene.mode = "static-object";
+  options.scene.mode = SceneMode::kStaticObject;
   options.quality.allow_partial = true;
   options.keyframes.mode =
-      "all";  // A still camera: no frame adds viewpoint, and this test wants them all.
+      KeyframeMode::kAll;  // A still camera: no frame adds viewpoint, and this test wants them all.
   const BuildResult r = BuildModel(*capture, options, nullptr);
   const Model& m = r.model;
   ASSERT_GT(m.num_points(), 500u);

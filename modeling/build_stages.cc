@@ -105,7 +105,7 @@ nlohmann::json BuildSummary::ToJson() const {
   j["masks"] = {{"frames", features.frames_masked}, {"features_removed", features.features_masked}};
   j["keyframes"] = keyframes.ToJson();
   j["keyframes"]["frames_extracted"] = features.frames_extracted;
-  j["scene"] = {{"kind", scene.scene},
+  j["scene"] = {{"kind", ChoiceName(scene.scene)},
                 {"decided", scene.decided_automatically ? "auto" : "set"},
                 {"static_features", scene.features_static},
                 {"static_fraction", scene.static_fraction},
@@ -284,9 +284,9 @@ FrameSet FrameExtractor::Take(const std::vector<int>& positions, FeatureStageSum
 
 // --- scene --------------------------------------------------------------------------------------
 
-TrackOptions MatchOptionsFor(const std::string& scene, const BuildOptions& options) {
+TrackOptions MatchOptionsFor(SceneMode scene, const BuildOptions& options) {
   TrackOptions t = options.tracks;
-  if (scene == "moving-object") {
+  if (scene == SceneMode::kMovingObject) {
     t.min_motion_px = options.scene.static_px;
     t.min_motion_disparity_px = options.scene.static_disparity_px;
   }
@@ -294,7 +294,7 @@ TrackOptions MatchOptionsFor(const std::string& scene, const BuildOptions& optio
 }
 
 void RemoveStaticFeatures(const SceneReport& scene, const BuildOptions& options, FrameSet* set) {
-  if (scene.scene != "moving-object") return;
+  if (scene.scene != SceneMode::kMovingObject) return;
   size_t moving = 0;
   for (size_t f = 0; f < set->frames.size(); ++f) {
     std::vector<char> keep(scene.is_static[f].size());
@@ -351,7 +351,7 @@ std::vector<PairMatches> MatchFrames(const FrameSet& set, const TrackOptions& op
 // --- tracks -------------------------------------------------------------------------------------
 
 LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pairs,
-                        const TrackOptions& options, const std::string& scene, Progress* progress,
+                        const TrackOptions& options, SceneMode scene, Progress* progress,
                         TrackStageSummary* summary) {
   BeginStage(progress, "tracks", 0);
   const int n = static_cast<int>(set.frames.size());
@@ -406,7 +406,7 @@ LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pai
         set.capture_path + ": only " + std::to_string(linked.tracks.size()) +
         " tracks seen in at least " + std::to_string(options.min_track_frames) +
         " frames; the frames overlap too little or the object needs more texture" +
-        (scene == "moving-object"
+        (scene == SceneMode::kMovingObject
              ? std::string(" (moving-object capture: matches that did not move were dropped; "
                            "a still camera over a still scene needs --scene.mode static-object)")
              : std::string()));
@@ -452,7 +452,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
     }
     problem.point_in_world.push_back(sum / static_cast<double>(tracks[t].observations.size()));
   }
-  const bool left_only = options.ba.mode == "left-only";
+  const bool left_only = options.ba.mode == BundleMode::kLeftOnly;
   double normalisation = 1.0;
   if (left_only) {
     // The paper's route has no metric information: start from an arbitrary scale.
@@ -467,9 +467,9 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
     for (auto& T : problem.cam_from_world) T.translation() *= normalisation;
   }
   AdjustmentSummary a;
-  a.backend = options.backend;
-  a.mode = options.ba.mode;
-  a.report = options.backend == "colmap"
+  a.backend = ChoiceName(options.backend);
+  a.mode = ChoiceName(options.ba.mode);
+  a.report = options.backend == BuildBackend::kColmap
                  ? AdjustWithColmap(capture, set.rect, frames, tracks, set.indices, options.colmap,
                                     &problem, &a.backend_report, progress)
                  : AdjustBundle(&problem, options.ba, progress);
@@ -520,7 +520,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
 
 SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked,
                                  const AdjustedPoints& adjusted, const BuildOptions& options,
-                                 const std::string& scene, Progress* progress,
+                                 SceneMode scene, Progress* progress,
                                  SegmentationSummary* summary) {
   BeginStage(progress, "segmentation", 0);
   std::vector<Eigen::Vector3d> xyz;
@@ -531,9 +531,9 @@ SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked
     if (linked.registered[f]) cams.push_back(adjusted.problem.cam_from_world[f]);
   }
   const SegmentationResult seg =
-      SegmentObject(xyz, cams, options.segment, scene != "moving-object");
+      SegmentObject(xyz, cams, options.segment, scene != SceneMode::kMovingObject);
   SegmentationSummary s;
-  s.mode = options.segment.mode;
+  s.mode = ChoiceName(options.segment.mode);
   s.up_from = seg.up_source;
   s.support_plane_points = seg.plane_inliers;
   s.points_before = static_cast<int>(xyz.size());
@@ -543,7 +543,7 @@ SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked
     throw Error(
         set.capture_path + ": only " + std::to_string(seg.num_kept) +
         " model points remain after segmentation; check the crop box / segment options" +
-        (scene == "static-object"
+        (scene == SceneMode::kStaticObject
              ? std::string(" (if the object moved before a still rig: --scene.mode moving-object)")
              : std::string()));
   }

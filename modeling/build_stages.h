@@ -175,7 +175,7 @@ class FrameExtractor : public FrameSource {
 
 // Frame-pair options for this kind of capture: in a moving-object capture, matches that did not
 // move are the still room and are dropped.
-TrackOptions MatchOptionsFor(const std::string& scene, const BuildOptions& options);
+TrackOptions MatchOptionsFor(SceneMode scene, const BuildOptions& options);
 
 // Removes the features the scene analysis found static (moving-object captures); throws when
 // too few remain.
@@ -190,7 +190,7 @@ struct LinkedFrames {
   std::vector<Track> tracks;
 };
 LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pairs,
-                        const TrackOptions& options, const std::string& scene, Progress* progress,
+                        const TrackOptions& options, SceneMode scene, Progress* progress,
                         TrackStageSummary* summary);
 
 struct AdjustedPoints {
@@ -207,8 +207,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
 
 SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked,
                                  const AdjustedPoints& adjusted, const BuildOptions& options,
-                                 const std::string& scene, Progress* progress,
-                                 SegmentationSummary* summary);
+                                 SceneMode scene, Progress* progress, SegmentationSummary* summary);
 
 // Fills result->model (all but the quality report), result->cam_from_world, frame_indices and
 // object_from_world.

@@ -28,11 +28,11 @@ TEST(BuildTeaBox, ModelOfTheBoxAloneFromEverySecondFrameIsFoundInEveryFrameAtIts
   ASSERT_EQ(capture->size(), 121u);
   BuildOptions options;
   options.frame_step = 2;
-  options.keyframes.mode = "all";  // Every second frame, as the recording comes.
+  options.keyframes.mode = KeyframeMode::kAll;  // Every second frame, as the recording comes.
   const BuildResult r = BuildModel(*capture, options, nullptr);
   // Measured: no static feature (the rectified view shows no room), 6 % of the edges of the whole
   // left images still (the floor), 38 % of the features moved in view (at least 20 % needed).
-  EXPECT_EQ(r.summary.scene.scene, "moving-object");
+  EXPECT_EQ(r.summary.scene.scene, SceneMode::kMovingObject);
   EXPECT_TRUE(r.summary.scene.decided_automatically);
   EXPECT_GT(r.summary.scene.in_view_motion_fraction, 0.25);
   EXPECT_EQ(r.model.views.size(), 61u) << "every used frame registered";

@@ -15,7 +15,7 @@ namespace {
 const RenderedCapture& Orbit() {
   static const RenderedCapture* f = [] {
     SynthOptions o;
-    o.kind = "model";
+    o.kind = SynthKind::kModel;
     o.frames = 48;
     return RenderCapture(o, "aerograsp_build_test_orbit").release();
   }();
@@ -50,7 +50,7 @@ TEST(BuildModel, StereoOrbitIsMetricAndAccurate) {
 TEST(BuildModel, LeftOnlyWithSvdScaleLandsWithinOnePercent) {
   const RenderedCapture& f = Orbit();
   BuildOptions options;
-  options.ba.mode = "left-only";
+  options.ba.mode = BundleMode::kLeftOnly;
   const BuildResult r = BuildModel(*f.capture, options, nullptr);
   const BuildAccuracy a = MeasureBuild(f, r, "left-only + SVD scale");
   EXPECT_LT(a.scale_error, 0.01);
@@ -66,7 +66,7 @@ TEST(BuildModel, TurntableCaptureModelsTheObjectNotTheRoom) {
   };
   for (const Case c : {Case{3, 960, 540}, Case{8, 640, 360}}) {
     SynthOptions o;
-    o.kind = "turntable";
+    o.kind = SynthKind::kTurntable;
     o.seed = c.seed;
     o.width = c.width;
     o.height = c.height;
@@ -74,7 +74,7 @@ TEST(BuildModel, TurntableCaptureModelsTheObjectNotTheRoom) {
     const BuildResult r = BuildModel(*f->capture, BuildOptions(), nullptr);
     const std::string label = "turntable seed " + std::to_string(c.seed) + " " +
                               std::to_string(c.width) + "x" + std::to_string(c.height);
-    EXPECT_EQ(r.summary.scene.scene, "moving-object") << label;
+    EXPECT_EQ(r.summary.scene.scene, SceneMode::kMovingObject) << label;
     EXPECT_GT(r.summary.scene.static_fraction, 0.2) << label;
     EXPECT_EQ(r.cam_from_world.size(), 48u) << label;
     const BuildAccuracy a = MeasureBuild(*f, r, label);
@@ -103,7 +103,7 @@ TEST(BuildModel, TurntableWhereTheRoomDominatesIsRefusedNamingTheRoom) {
   for (const auto& [seed, size] :
        std::vector<std::pair<int, cv::Size>>{{5, {640, 360}}, {3, {960, 540}}}) {
     SynthOptions o;
-    o.kind = "turntable";
+    o.kind = SynthKind::kTurntable;
     o.turntable_room_dominates = true;
     o.seed = seed;
     o.width = size.width;
@@ -134,8 +134,8 @@ TEST(BuildModel, StraightApproachIsRefusedWithItsDiagnosis) {
 
 TEST(BuildModel, TexturelessObjectIsRefusedClearly) {
   SynthOptions o;
-  o.kind = "model";
-  o.object = "plainbox";
+  o.kind = SynthKind::kModel;
+  o.object = SynthObjectKind::kPlainBox;
   o.frames = 12;
   o.width = 640;
   o.height = 360;

@@ -71,20 +71,10 @@ Rigid3 UnpackPose(const double* v) {
 
 }  // namespace
 
-bool BundleOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (mode != "stereo" && mode != "left-only") return fail("ba.mode must be stereo or left-only");
-  if (loss_px <= 0) return fail("ba.loss_px must be positive");
-  if (max_reproj_px <= 0) return fail("ba.max_reproj_px must be positive");
-  if (max_iterations < 1) return fail("ba.max_iterations must be at least 1");
-  return true;
-}
+bool BundleOptions::Check(std::string* error) const { return CheckRegistered(*this, error); }
 
 void BundleOptions::Register(OptionRegistry* r) {
-  r->AddChoice("ba.mode", &mode, {"stereo", "left-only"},
+  r->AddChoice("ba.mode", &mode,
                "Bundle adjustment: full stereo rig (metric) or the paper's left-only + SVD scale");
   r->Add("ba.loss_px", &loss_px, "Huber loss scale, px").Range(0.05, 50);
   r->Add("ba.max_reproj_px", &max_reproj_px, "Outlier threshold between the two passes, px")
@@ -157,7 +147,7 @@ double LargestSigma(const Eigen::Matrix3d& covariance) {
 BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
                           Progress* progress) {
   BundleReport report;
-  const bool stereo = options.mode == "stereo";
+  const bool stereo = options.mode == BundleMode::kStereo;
   for (auto& o : problem->observations) {
     if (!stereo && o.camera == 1) o.active = false;
   }

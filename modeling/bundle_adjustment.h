@@ -21,9 +21,16 @@ namespace aerograsp {
 class OptionRegistry;
 class Progress;
 
+// kStereo ("stereo"): left and right observations, rig fixed (metric). kLeftOnly ("left-only"):
+// the paper's route, left observations only, scale fitted afterwards.
+enum class BundleMode { kStereo, kLeftOnly };
+inline const std::vector<std::string>& ChoiceNames(BundleMode) {
+  static const std::vector<std::string> names{"stereo", "left-only"};
+  return names;
+}
+
 struct BundleOptions {
-  // "stereo": left and right observations, rig fixed (metric). "left-only": the paper's route.
-  std::string mode = "stereo";
+  BundleMode mode = BundleMode::kStereo;
   // Huber loss scale, px.
   double loss_px = 1.0;
   // Observations with a larger reprojection error are removed between the two passes, px.

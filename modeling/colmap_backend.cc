@@ -12,26 +12,18 @@ namespace aerograsp {
 namespace fs = std::filesystem;
 
 bool ColmapOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
+  if (!CheckRegistered(*this, error)) return false;
+  if (program.empty()) {
+    if (error) *error = "colmap.program must not be empty";
     return false;
-  };
-  if (program.empty()) return fail("colmap.program must not be empty");
-  if (mode != "triangulate" && mode != "mapper") {
-    return fail("colmap.mode must be triangulate or mapper");
   }
-  if (!(min_registered_ratio > 0 && min_registered_ratio <= 1)) {
-    return fail("colmap.min_registered_ratio must be in (0, 1]");
-  }
-  if (!(max_reproj_px > 0)) return fail("colmap.max_reproj_px must be positive");
-  if (min_pose_inliers < 6) return fail("colmap.min_pose_inliers must be at least 6");
   return true;
 }
 
 void ColmapOptions::Register(OptionRegistry* r) {
   r->Add("colmap.program", &program, "The colmap program (name on PATH or path)");
   r->Add("colmap.workspace", &workspace, "COLMAP workspace to keep (empty = temporary)");
-  r->AddChoice("colmap.mode", &mode, {"triangulate", "mapper"},
+  r->AddChoice("colmap.mode", &mode,
                "triangulate: our poses + point_triangulator; mapper: COLMAP's incremental mapper");
   r->Add("colmap.rig", &rig, "Final rig_bundle_adjuster with the calibrated stereo rig held fixed");
   r->Add("colmap.write_images", &write_images,
@@ -81,14 +73,14 @@ BundleReport AdjustWithColmap(const Capture& capture, const RectifiedStereo& rec
     ColmapSteps steps(program, ws, progress);
     steps.Record({{"step", "workspace"}, {"seconds", clock.ElapsedSeconds()}});
     const ColmapInputs in{frames, tracks, rect, layout, obs_index, used, used_frames};
-    const ColmapOutcome out = options.mode == "triangulate"
+    const ColmapOutcome out = options.mode == ColmapMode::kTriangulate
                                   ? RunTriangulateMode(in, *problem, options, &steps)
                                   : RunMapperMode(in, *problem, options, &steps);
     BeginStage(progress, "colmap: reading the result", 0);
     const ColmapReconstruction rec = ReadColmapModelBinary(out.model_dir.string());
     const Mapping m = ApplyReconstruction(rec, layout, tracks, obs_index, used, out.scale,
                                           out.world_from_colmap, problem);
-    CheckRegistered(m, used_frames, options, "COLMAP " + options.mode);
+    CheckRegistered(m, used_frames, options, "COLMAP " + ChoiceName(options.mode));
     // The stereo check of the result's scale: the SVD fit should give 1.
     const StereoScaleFit check =
         FitScaleToStereo(*problem, StereoPointsOfActive(*problem, frames, tracks));
@@ -96,11 +88,11 @@ BundleReport AdjustWithColmap(const Capture& capture, const RectifiedStereo& rec
     for (const auto& o : problem->observations) result.num_observations += o.active ? 1 : 0;
     result.rms_after_px = problem->RmsError();
     result.iterations = LastIterations(steps.steps().back().value("log", std::string()));
-    result.termination = "COLMAP " + options.mode + (options.rig ? " + rig" : "") + ": " +
-                         std::to_string(m.frames_registered) + " of " +
+    result.termination = "COLMAP " + ChoiceName(options.mode) + (options.rig ? " + rig" : "") +
+                         ": " + std::to_string(m.frames_registered) + " of " +
                          std::to_string(used_frames) + " frames, " +
                          std::to_string(rec.points.size()) + " points";
-    (*report)["mode"] = options.mode;
+    (*report)["mode"] = ChoiceName(options.mode);
     (*report)["rig"] = options.rig;
     (*report)["program"] = program;
     (*report)["workspace"] = ws.temporary ? "" : ws.root.string();

@@ -61,14 +61,20 @@ namespace aerograsp {
 class OptionRegistry;
 class Progress;
 
+// kTriangulate ("triangulate"): our poses + point_triangulator + (rig_)bundle_adjuster. kMapper
+// ("mapper"): COLMAP's incremental mapper from our matches.
+enum class ColmapMode { kTriangulate, kMapper };
+inline const std::vector<std::string>& ChoiceNames(ColmapMode) {
+  static const std::vector<std::string> names{"triangulate", "mapper"};
+  return names;
+}
+
 struct ColmapOptions {
   // The colmap program (a name on PATH or a path).
   std::string program = "colmap";
   // Workspace folder to keep (empty = a temporary folder, removed afterwards).
   std::string workspace;
-  // "triangulate": our poses + point_triangulator + (rig_)bundle_adjuster. "mapper": COLMAP's
-  // incremental mapper from our matches.
-  std::string mode = "triangulate";
+  ColmapMode mode = ColmapMode::kTriangulate;
   // Final adjustment with rig_bundle_adjuster and the calibrated rig held fixed (else
   // bundle_adjuster in triangulate mode, nothing more in mapper mode).
   bool rig = true;

@@ -48,7 +48,7 @@ bool HaveColmap() {
 const RenderedCapture& Orbit() {
   static const RenderedCapture* f = [] {
     SynthOptions o;
-    o.kind = "model";
+    o.kind = SynthKind::kModel;
     // AEROGRASP_COLMAP_TEST_FRAMES / _WIDTH render other orbits (for measurements by hand).
     const char* frames = std::getenv("AEROGRASP_COLMAP_TEST_FRAMES");
     const char* width = std::getenv("AEROGRASP_COLMAP_TEST_WIDTH");
@@ -73,9 +73,9 @@ void ExpectCeresBounds(const BuildAccuracy& a) {
   EXPECT_LT(a.median_surface_m, 0.001);
 }
 
-BuildOptions ColmapBuild(const std::string& mode, bool rig) {
+BuildOptions ColmapBuild(ColmapMode mode, bool rig) {
   BuildOptions o;
-  o.backend = "colmap";
+  o.backend = BuildBackend::kColmap;
   o.colmap.mode = mode;
   o.colmap.rig = rig;
   return o;
@@ -91,7 +91,7 @@ std::string WriteScript(const std::string& name, const std::string& body) {
 TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   REQUIRE_COLMAP();
   const RenderedCapture& f = Orbit();
-  BuildOptions o = ColmapBuild("triangulate", true);
+  BuildOptions o = ColmapBuild(ColmapMode::kTriangulate, true);
   o.colmap.workspace = testing::TempDir() + "/aerograsp_colmap_test_ws";
   o.colmap.write_images = false;  // Seconds of PNG writing; ColmapWorkspace.Export covers images.
   fs::remove_all(o.colmap.workspace);
@@ -149,7 +149,7 @@ TEST(ColmapBackend, MapperWithRigMeetsTheCeresBounds) {
   // COLMAP's own incremental mapper on our matches, scaled by the SVD fit, then the rig fixed.
   REQUIRE_COLMAP();
   const RenderedCapture& f = Orbit();
-  const BuildResult r = BuildModel(*f.capture, ColmapBuild("mapper", true), nullptr);
+  const BuildResult r = BuildModel(*f.capture, ColmapBuild(ColmapMode::kMapper, true), nullptr);
   EXPECT_EQ(r.cam_from_world.size(), f.renderer->size());
   ExpectCeresBounds(MeasureBuild(f, r, "colmap mapper + rig"));
   const nlohmann::json& report = r.summary.adjustment.backend_report;
@@ -164,7 +164,7 @@ TEST(ColmapBackend, CeresReference) {
 
 TEST(ColmapBackend, MissingProgramIsAClearError) {
   const RenderedCapture& f = Orbit();
-  BuildOptions o = ColmapBuild("triangulate", true);
+  BuildOptions o = ColmapBuild(ColmapMode::kTriangulate, true);
   o.colmap.program = "/nonexistent/bin/colmap";
   const std::string msg = ErrorOf([&] { BuildModel(*f.capture, o, nullptr); });
   EXPECT_NE(msg.find("/nonexistent/bin/colmap"), std::string::npos) << msg;
@@ -189,7 +189,7 @@ void RemoveKeptWorkspace(const std::string& message) {
 
 TEST(ColmapBackend, FailingProgramIsReportedWithItsLog) {
   const RenderedCapture& f = Orbit();
-  BuildOptions o = ColmapBuild("triangulate", true);
+  BuildOptions o = ColmapBuild(ColmapMode::kTriangulate, true);
   o.colmap.program =
       WriteScript("fake_colmap_fail", "echo \"fake colmap: $1 cannot run\" >&2\nexit 1");
   o.frame_step = 2;  // Enough tracks to reach COLMAP, in half the time.
@@ -265,7 +265,7 @@ TEST(ColmapBackend, ImportedColmapPosesGiveAMetricModel) {
   }
   WriteColmapModelText(m, dir);
   BuildOptions o;
-  o.backend = "colmap";
+  o.backend = BuildBackend::kColmap;
   o.colmap.import_path = dir;
   o.colmap.program = "/nonexistent/colmap";  // Nothing is run.
   const BuildResult r = BuildModel(*f.capture, o, nullptr);

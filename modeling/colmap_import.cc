@@ -4,9 +4,9 @@
 #include <map>
 
 #include "io/error.h"
+#include "io/numeric.h"
 #include "io/progress.h"
 #include "modeling/colmap_backend_internal.h"
-#include "modeling/numeric.h"
 
 namespace aerograsp {
 namespace colmap_internal {

@@ -16,9 +16,9 @@
 #include <thread>
 
 #include "io/error.h"
+#include "io/numeric.h"
 #include "io/progress.h"
 #include "modeling/colmap_backend_internal.h"
-#include "modeling/numeric.h"
 
 extern char** environ;
 

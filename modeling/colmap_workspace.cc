@@ -7,10 +7,10 @@
 
 #include "io/error.h"
 #include "io/matrix.h"
+#include "io/numeric.h"
 #include "io/progress.h"
 #include "modeling/colmap_backend_internal.h"
 #include "modeling/colmap_database.h"
-#include "modeling/numeric.h"
 #include "modeling/parallel.h"
 
 namespace aerograsp {

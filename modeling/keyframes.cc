@@ -5,9 +5,9 @@
 
 #include <Eigen/Geometry>
 
+#include "io/numeric.h"
 #include "io/options.h"
 #include "io/progress.h"
-#include "modeling/numeric.h"
 
 namespace aerograsp {
 namespace {
@@ -31,16 +31,10 @@ bool Novelty(const FrameFeatures& key, const FrameFeatures& cand, int i, int j,
 
 }  // namespace
 
-bool KeyframeOptions::Check(std::string* error) const {
-  if (mode != "auto" && mode != "all") {
-    if (error) *error = "keyframes.mode must be auto or all";
-    return false;
-  }
-  return true;
-}
+bool KeyframeOptions::Check(std::string* error) const { return CheckRegistered(*this, error); }
 
 void KeyframeOptions::Register(OptionRegistry* r) {
-  r->AddChoice("keyframes.mode", &mode, {"auto", "all"},
+  r->AddChoice("keyframes.mode", &mode,
                "auto: keep the frames that add viewpoint (video-rate captures); all: every frame");
   r->Add("keyframes.min_angle_deg", &min_angle_deg,
          "A frame turned by this much from the last keyframe adds viewpoint, deg")
@@ -65,10 +59,10 @@ std::vector<int> SelectKeyframes(FrameSource* frames, const RectifiedStereo& rec
                                  KeyframeSummary* summary) {
   const int n = frames->size();
   KeyframeSummary s;
-  s.mode = options.mode;
+  s.mode = ChoiceName(options.mode);
   s.frames_in = n;
   std::vector<int> keys;
-  if (options.mode == "all" || n <= 3) {
+  if (options.mode == KeyframeMode::kAll || n <= 3) {
     for (int p = 0; p < n; ++p) keys.push_back(p);
     s.frames_examined = s.keyframes = n;
     if (summary) *summary = s;

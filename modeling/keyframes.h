@@ -26,9 +26,15 @@ namespace aerograsp {
 class OptionRegistry;
 class Progress;
 
+// kAuto ("auto"): keep the frames that add viewpoint; kAll ("all"): every frame is a keyframe.
+enum class KeyframeMode { kAuto, kAll };
+inline const std::vector<std::string>& ChoiceNames(KeyframeMode) {
+  static const std::vector<std::string> names{"auto", "all"};
+  return names;
+}
+
 struct KeyframeOptions {
-  // "auto": keep the frames that add viewpoint; "all": every frame is a keyframe.
-  std::string mode = "auto";
+  KeyframeMode mode = KeyframeMode::kAuto;
   // A frame turned by this much from the last keyframe adds viewpoint, deg.
   double min_angle_deg = 5.0;
   // ... or moved by this fraction of the median depth of its matched points.

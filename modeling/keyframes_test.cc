@@ -17,7 +17,7 @@ namespace {
 // A box orbit at 640x360, one ray per pixel (fast to render).
 SynthOptions SmallOrbit(int frames, double span_deg, int seed) {
   SynthOptions o;
-  o.kind = "model";
+  o.kind = SynthKind::kModel;
   o.frames = frames;
   o.orbit_span_deg = span_deg;
   o.width = 640;
@@ -40,7 +40,8 @@ std::vector<int> Select(const Capture& capture, const BuildOptions& options, Key
   for (size_t i = 0; i < capture.size(); ++i) all.push_back(static_cast<int>(i));
   FrameExtractor extractor(capture, all, options, 2, nullptr);
   return SelectKeyframes(&extractor, extractor.rectified(), extractor.norm_type(),
-                         MatchOptionsFor("static-object", options), options.keyframes, nullptr, s);
+                         MatchOptionsFor(SceneMode::kStaticObject, options), options.keyframes,
+                         nullptr, s);
 }
 
 double TrueTurnDeg(const SynthRenderer& truth, int a, int b) {

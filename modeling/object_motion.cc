@@ -6,7 +6,7 @@
 
 #include <opencv2/features2d.hpp>
 
-#include "modeling/numeric.h"
+#include "io/numeric.h"
 #include "modeling/tracks.h"
 
 namespace aerograsp {

@@ -120,17 +120,17 @@ TEST(SceneMotion, AnObjectMovedInViewBeforeAStillRigIsAMovingObjectCapture) {
   EXPECT_GT(held.static_edge_fraction, 0.05);
   EXPECT_LT(held.static_edge_fraction, 0.3);
   EXPECT_GT(held.in_view_motion_fraction, 0.9);
-  EXPECT_EQ(held.scene, "moving-object");
+  EXPECT_EQ(held.scene, SceneMode::kMovingObject);
   // The same motion without anything still in view: a rig moving past a still object.
   const SceneReport passing =
       AnalyseScene(HeldObject(1, false), cv::NORM_HAMMING, SceneOptions(), 2, nullptr);
   EXPECT_LT(passing.static_edge_fraction, 0.01);
-  EXPECT_EQ(passing.scene, "static-object");
+  EXPECT_EQ(passing.scene, SceneMode::kStaticObject);
   // Turned 60 degrees between the frames compared: the views go round it (an orbit's).
   const SceneReport turned =
       AnalyseScene(HeldObject(10, true), cv::NORM_HAMMING, SceneOptions(), 2, nullptr);
   EXPECT_EQ(turned.in_view_motion_fraction, 0);
-  EXPECT_EQ(turned.scene, "static-object");
+  EXPECT_EQ(turned.scene, SceneMode::kStaticObject);
 }
 
 }  // namespace

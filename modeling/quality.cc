@@ -5,8 +5,8 @@
 #include <set>
 #include <sstream>
 
+#include "io/numeric.h"
 #include "io/options.h"
-#include "modeling/numeric.h"
 
 namespace aerograsp {
 namespace {
@@ -15,13 +15,7 @@ constexpr double kDeg = M_PI / 180.0;
 
 }  // namespace
 
-bool QualityOptions::Check(std::string* error) const {
-  if (min_view_spread_deg < 0 || max_scale_spread_percent <= 0 || max_extent_m <= 0) {
-    if (error) *error = "quality thresholds must be positive";
-    return false;
-  }
-  return true;
-}
+bool QualityOptions::Check(std::string* error) const { return CheckRegistered(*this, error); }
 
 void QualityOptions::Register(OptionRegistry* r) {
   r->Add("quality.min_view_spread_deg", &min_view_spread_deg,
@@ -122,10 +116,9 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
     q.scale_spread_percent = 100.0 * 1.4826 * Median(dev) / std::max(1e-12, m);
   }
   if (!model.point_sigma_m.empty()) {
-    std::vector<double> sigma(model.point_sigma_m.begin(), model.point_sigma_m.end());
-    std::sort(sigma.begin(), sigma.end());
-    q.point_sigma_median_m = sigma[sigma.size() / 2];
-    q.point_sigma_p95_m = sigma[std::min(sigma.size() - 1, sigma.size() * 95 / 100)];
+    const std::vector<double> sigma(model.point_sigma_m.begin(), model.point_sigma_m.end());
+    q.point_sigma_median_m = Median(sigma);
+    q.point_sigma_p95_m = Percentile(sigma, 95);
   }
 
   if (q.views >= 2 && q.view_spread_deg < options.min_view_spread_deg) {

@@ -101,14 +101,15 @@ TEST(SceneMotion, FeaturesAtFixedPixelsAreStaticAndMakeAMovingObjectCapture) {
     }
   }
   const SceneReport a = AnalyseScene(still, cv::NORM_HAMMING, SceneOptions(), 2, nullptr);
-  EXPECT_EQ(a.scene, "moving-object");
+  EXPECT_EQ(a.scene, SceneMode::kMovingObject);
   EXPECT_EQ(a.features_static, 12 * 40);
   const SceneReport b = AnalyseScene(moving, cv::NORM_HAMMING, SceneOptions(), 2, nullptr);
-  EXPECT_EQ(b.scene, "static-object");
+  EXPECT_EQ(b.scene, SceneMode::kStaticObject);
   EXPECT_EQ(b.features_static, 0);
   SceneOptions set;
-  set.mode = "moving-object";
-  EXPECT_EQ(AnalyseScene(moving, cv::NORM_HAMMING, set, 1, nullptr).scene, "moving-object");
+  set.mode = SceneMode::kMovingObject;
+  EXPECT_EQ(AnalyseScene(moving, cv::NORM_HAMMING, set, 1, nullptr).scene,
+            SceneMode::kMovingObject);
 
   std::vector<char> keep(40, 0);
   for (int k = 0; k < 40; k += 3) keep[static_cast<size_t>(k)] = 1;

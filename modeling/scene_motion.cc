@@ -9,9 +9,9 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/numeric.h"
 #include "io/options.h"
 #include "io/progress.h"
-#include "modeling/numeric.h"
 #include "modeling/object_motion.h"
 #include "modeling/parallel.h"
 
@@ -116,20 +116,16 @@ cv::Mat LeftThumbnail(const Capture& capture, int index) {
 }  // namespace
 
 bool SceneOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
+  if (!CheckRegistered(*this, error)) return false;
+  if (min_static_probes > probes) {
+    if (error) *error = "scene.min_static_probes must not exceed scene.probes";
     return false;
-  };
-  if (mode != "auto" && mode != "static-object" && mode != "moving-object")
-    return fail("scene.mode must be auto, static-object or moving-object");
-  if (min_static_probes > probes)
-    return fail("scene.min_static_probes must not exceed scene.probes");
-  if (in_view_max_turn_deg <= 0) return fail("scene.in_view_max_turn_deg must be positive");
+  }
   return true;
 }
 
 void SceneOptions::Register(OptionRegistry* r) {
-  r->AddChoice("scene.mode", &mode, {"auto", "static-object", "moving-object"},
+  r->AddChoice("scene.mode", &mode,
                "Kind of capture: the rig moves around a still object, or the object moves before "
                "a still rig (turntable, by hand); auto decides from the static features");
   r->Add("scene.probes", &probes, "Probe frames spread over the capture for the static test")
@@ -237,9 +233,10 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
     report.is_static[f].assign(frames[f].stereo.size_pairs(), 0);
     report.features_total += static_cast<int>(frames[f].stereo.size_pairs());
   }
-  if (options.mode == "static-object" || n < 3) {
-    report.scene = options.mode == "moving-object" ? "moving-object" : "static-object";
-    report.decided_automatically = options.mode == "auto";
+  if (options.mode == SceneMode::kStaticObject || n < 3) {
+    report.scene = options.mode == SceneMode::kMovingObject ? SceneMode::kMovingObject
+                                                            : SceneMode::kStaticObject;
+    report.decided_automatically = options.mode == SceneMode::kAuto;
     return report;
   }
   const std::vector<int> probes = SpreadPositions(n, options.probes);
@@ -289,12 +286,12 @@ SceneReport AnalyseScene(const std::vector<FrameFeatures>& frames, int norm_type
   });
   report.static_edge_fraction = Median(still);
   report.in_view_motion_fraction = Median(in_view);
-  if (options.mode == "auto") {
+  if (options.mode == SceneMode::kAuto) {
     const bool room = report.static_fraction >= options.moving_fraction ||
                       report.static_edge_fraction >= options.moving_edge_fraction;
     const bool in_view_motion = report.static_edge_fraction >= options.in_view_edge_fraction &&
                                 report.in_view_motion_fraction >= options.in_view_motion_fraction;
-    report.scene = room || in_view_motion ? "moving-object" : "static-object";
+    report.scene = room || in_view_motion ? SceneMode::kMovingObject : SceneMode::kStaticObject;
   } else {
     report.scene = options.mode;
     report.decided_automatically = false;

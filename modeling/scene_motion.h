@@ -52,9 +52,16 @@ class Capture;
 class OptionRegistry;
 class Progress;
 
+// Who moves: decided from the capture ("auto"), the rig around a still object ("static-object"),
+// or the object before a still rig ("moving-object").
+enum class SceneMode { kAuto, kStaticObject, kMovingObject };
+inline const std::vector<std::string>& ChoiceNames(SceneMode) {
+  static const std::vector<std::string> names{"auto", "static-object", "moving-object"};
+  return names;
+}
+
 struct SceneOptions {
-  // "auto", "static-object" (the rig moves) or "moving-object" (the object moves).
-  std::string mode = "auto";
+  SceneMode mode = SceneMode::kAuto;
   // Probe frames spread over the capture for the static test.
   int probes = 10;
   // Probe frames closer than this to the tested frame are not used.
@@ -81,7 +88,7 @@ struct SceneOptions {
 };
 
 struct SceneReport {
-  std::string scene;  // "static-object" or "moving-object" (as decided or as set).
+  SceneMode scene = SceneMode::kStaticObject;  // kStaticObject or kMovingObject, never kAuto.
   bool decided_automatically = true;
   int features_total = 0;
   int features_static = 0;

@@ -250,27 +250,24 @@ std::vector<size_t> LowestLayer(const std::vector<Eigen::Vector3d>& pts, const E
 }  // namespace
 
 bool SegmentOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
+  if (!CheckRegistered(*this, error)) return false;
+  auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (mode != "auto" && mode != "plane" && mode != "crop" && mode != "none") {
-    return fail("segment.mode must be auto, plane, crop or none");
-  }
   Eigen::Vector3d lo, hi;
   if (!crop_box.empty() && !ParseCropBox(crop_box, &lo, &hi)) {
     return fail("segment.crop_box: expected xmin,ymin,zmin,xmax,ymax,zmax with min < max, got '" +
                 crop_box + "'");
   }
-  if (mode == "crop" && crop_box.empty()) return fail("segment.mode crop needs segment.crop_box");
-  if (plane_threshold_m <= 0 || cluster_radius_m <= 0) {
-    return fail("segment thresholds must be positive");
+  if (mode == SegmentMode::kCrop && crop_box.empty()) {
+    return fail("segment.mode crop needs segment.crop_box");
   }
   return true;
 }
 
 void SegmentOptions::Register(OptionRegistry* r) {
-  r->AddChoice("segment.mode", &mode, {"auto", "plane", "crop", "none"},
+  r->AddChoice("segment.mode", &mode,
                "Object segmentation: support plane + largest central cluster, plane only, crop box "
                "only, or none");
   r->Add("segment.plane_threshold_m", &plane_threshold_m, "Support plane inlier distance, m")
@@ -353,7 +350,7 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   // direction and along the normal of the largest plane (an object's top is parallel to what it
   // stands on), which finds a support that holds only a few percent of the points.
   double plane_d = 0;  // up . p = plane_d on the plane.
-  if (o.mode == "auto" || o.mode == "plane") {
+  if (o.mode == SegmentMode::kAuto || o.mode == SegmentMode::kPlane) {
     std::mt19937 rng(12345);
     const SupportRules rules{up, max_plane_tilt_deg, !cameras_orbit, mean_c, o.plane_threshold_m};
     std::vector<size_t> all(n);
@@ -397,7 +394,7 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
     }
   }
 
-  if (o.mode == "auto") {
+  if (o.mode == SegmentMode::kAuto) {
     if (cameras_orbit) {
       for (size_t i = 0; i < n; ++i) {
         const Eigen::Vector3d d = pts[i] - centre;
@@ -466,8 +463,8 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   const bool crop = !o.crop_box.empty() && ParseCropBox(o.crop_box, &lo, &hi);
   std::vector<Eigen::Vector3d> kept_in_object;
   for (size_t i = 0; i < n; ++i) {
-    if (o.mode == "none") out.keep[i] = 1;
-    if (!out.keep[i] && o.mode != "crop") continue;
+    if (o.mode == SegmentMode::kNone) out.keep[i] = 1;
+    if (!out.keep[i] && o.mode != SegmentMode::kCrop) continue;
     const Eigen::Vector3d p = out.object_from_world * pts[i];
     if (crop) {
       out.keep[i] = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
@@ -489,7 +486,7 @@ void ObjectExtent(const std::vector<Vec>& points_in_object, const SegmentOptions
   // A lone point (no other within a cluster radius, as when the points that linked it to the
   // object were dropped for their error) does not stretch an object's extent.
   std::vector<char> use(pts.size(), 1);
-  if (o.mode == "auto") {
+  if (o.mode == SegmentMode::kAuto) {
     const std::vector<int> neighbours = NeighbourCounts(pts, o.cluster_radius_m);
     size_t lone = 0;
     for (size_t i = 0; i < pts.size(); ++i) {

@@ -30,9 +30,16 @@ namespace aerograsp {
 
 class OptionRegistry;
 
+// "auto" (plane removal + clustering), "plane" (plane removal only), "crop" (crop box only),
+// "none".
+enum class SegmentMode { kAuto, kPlane, kCrop, kNone };
+inline const std::vector<std::string>& ChoiceNames(SegmentMode) {
+  static const std::vector<std::string> names{"auto", "plane", "crop", "none"};
+  return names;
+}
+
 struct SegmentOptions {
-  // "auto" (plane + cluster), "plane" (plane removal only), "crop" (crop box only), "none".
-  std::string mode = "auto";
+  SegmentMode mode = SegmentMode::kAuto;
   // Support plane inlier distance, m.
   double plane_threshold_m = 0.003;
   // Fewest points (fraction of all) on a plane for it to count as the support plane.

@@ -94,7 +94,7 @@ TEST(Segmentation, ObjectExtentIgnoresLonePoints) {
   EXPECT_NEAR(hi.z(), 0.05, 1e-6);
   EXPECT_EQ(lo.z(), 0.0) << "the base is at z = 0";
   SegmentOptions none;
-  none.mode = "none";
+  none.mode = SegmentMode::kNone;
   ObjectExtent(pts, none, &lo, &hi);
   EXPECT_NEAR(hi.z(), 0.2, 1e-6) << "outside the auto mode every point counts";
 }

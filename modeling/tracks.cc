@@ -12,18 +12,7 @@
 
 namespace aerograsp {
 
-bool TrackOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (ratio <= 0 || ratio > 1) return fail("tracks.ratio must be in (0, 1]");
-  if (window < 1) return fail("tracks.window must be at least 1");
-  if (loop_frames < 0) return fail("tracks.loop_frames must not be negative");
-  if (min_pair_inliers < 6) return fail("tracks.min_pair_inliers must be at least 6");
-  if (min_track_frames < 2) return fail("tracks.min_track_frames must be at least 2");
-  return true;
-}
+bool TrackOptions::Check(std::string* error) const { return CheckRegistered(*this, error); }
 
 void TrackOptions::Register(OptionRegistry* r) {
   r->Add("tracks.ratio", &ratio, "Lowe ratio for frame-to-frame matching").Range(0.1, 1.0);

@@ -51,6 +51,37 @@ expect_err "--features: empty value"
 expect_rc 2 "$BIN" build "$CAPTURE" -o "$TMP/x.agm" --ba ''
 expect_err "--ba: empty value"
 
+# A shortcut and its option's own flag together are refused; a shortcut's value is checked like
+# the option's and reaches --write-config.
+expect_rc 2 "$BIN" build "$CAPTURE" -o "$TMP/x.agm" --features orb+orb --features.type sift+sift
+expect_err "--features and --features.type are given together"
+expect_rc 2 "$BIN" build "$CAPTURE" -o "$TMP/x.agm" --ba sideways
+expect_err "--ba: option ba.mode: 'sideways' is not one of stereo, left-only"
+expect_rc 2 "$BIN" grasp suggest "$MODEL" --top 0
+expect_err "--top: option grasp.top: value 0 is outside [1, 1000]"
+# (The capture is missing: the run fails after the options are applied and written.)
+expect_rc 1 "$BIN" build "$CAPTURE" -o "$TMP/x.agm" --features akaze+akaze --backend colmap \
+  --write-config "$TMP/build.json"
+python3 - "$TMP/build.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+assert c["features"]["type"] == "akaze+akaze" and c["build"]["backend"] == "colmap", c
+PY
+# synth's shortcuts are registered options too: the config has what was rendered.
+"$BIN" -q synth "$TMP/synth_out" --kind turntable --object plainbox --frames 2 --size 160x100 \
+  --seed 9 --write-config "$TMP/synth.json"
+python3 - "$TMP/synth.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["synth"]
+assert (s["kind"], s["object"], s["frames"], s["width"], s["height"], s["seed"]) == \
+    ("turntable", "plainbox", 2, 160, 100, 9), s
+PY
+[ "$(ls "$TMP/synth_out/left" | wc -l)" = 2 ] || fail "synth did not render the 2 frames asked for"
+expect_rc 2 "$BIN" synth "$TMP/synth_out" --size 320x20
+expect_err "--size: '320x20' is not WIDTHxHEIGHT with each side in 32..8192 px"
+expect_rc 2 "$BIN" synth "$TMP/synth_out" --kind orbit
+expect_err "option synth.kind: 'orbit' is not one of model, random, approach, turntable"
+
 # Good options with missing files are a failed run: 1.
 expect_rc 1 "$BIN" detect "$MODEL" "$CAPTURE" --detect.max_features 500
 expect_rc 1 "$BIN" build "$CAPTURE" -o "$TMP/x.agm" --features orb+orb

@@ -1,4 +1,5 @@
 #include "viewer/scene.h"
+#include "io/numeric.h"
 
 #include <algorithm>
 #include <cmath>
@@ -332,10 +333,7 @@ void ModelScene::UpdateColors() {
   // not wash out the rest).
   double max_sigma_mm = 1;
   if (!point_sigma_m_.empty()) {
-    std::vector<float> sorted = point_sigma_m_;
-    const size_t k = std::min(sorted.size() - 1, sorted.size() * 95 / 100);
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
-    max_sigma_mm = std::max(0.01, 1000.0 * sorted[k]);
+    max_sigma_mm = std::max(0.01, 1000.0 * Percentile(point_sigma_m_, 95));
   }
   const bool by_sigma = coloring_ == PointColoring::kPrecision;
   for (int i = 0; i < num_points_; ++i) {

@@ -329,18 +329,14 @@ class PyDetector {
   PyDetector(const py::iterable& models, const StereoCalibration& calibration,
              const py::object& options) {
     OptionRegistry registry;
-    DetectorOptions detector;
-    StereoMatchOptions stereo;
-    ArmOptions arm;
-    detector.Register(&registry);
-    stereo.Register(&registry);
-    arm.Register(&registry);
+    DetectOptions detect;
+    detect.Register(&registry);
     ApplyOptions(registry, options);
     std::string error;
-    ThrowIfFailed(detector.Check(&error) && stereo.Check(&error) && arm.Check(&error), error);
+    ThrowIfFailed(detect.Check(&error), error);
     std::vector<Model> list = ModelList(models);
     py::gil_scoped_release release;
-    detector_ = std::make_unique<Detector>(std::move(list), calibration, detector, stereo, arm);
+    detector_ = std::make_unique<Detector>(std::move(list), calibration, detect);
   }
 
   std::vector<Detection> Detect(const py::array& left, const py::array& right,

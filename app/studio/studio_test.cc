@@ -284,14 +284,10 @@ TEST(Studio, VerifyFormIsTheDetectRegistry) {
   StudioWindow w(TestSettings("verify_form"));
   // The registration of `aerograsp detect` (app/cmd_detect.cc), in its order.
   CaptureOptions capture;
-  DetectorOptions detector;
-  StereoMatchOptions stereo;
-  ArmOptions arm;
+  DetectOptions detect;
   OptionRegistry registry;
   capture.Register(&registry);
-  detector.Register(&registry);
-  stereo.Register(&registry);
-  arm.Register(&registry);
+  detect.Register(&registry);
   OptionsForm* form = w.verify_form();
   ASSERT_EQ(form->num_rows(), static_cast<int>(registry.entries().size()));
   for (const OptionRegistry::Entry& e : registry.entries()) {

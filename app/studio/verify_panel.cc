@@ -242,9 +242,7 @@ struct VerifyPanel::Worker {
 
 VerifyPanel::VerifyPanel(StudioWindow* window, QWidget* parent) : QWidget(parent), window_(window) {
   capture_options_.Register(&registry_);
-  detector_options_.Register(&registry_);
-  stereo_options_.Register(&registry_);
-  arm_options_.Register(&registry_);
+  detect_options_.Register(&registry_);
 
   auto* layout = new QVBoxLayout(this);
   auto* buttons = new QHBoxLayout;
@@ -354,8 +352,7 @@ bool VerifyPanel::Start(const QString& path, QString* error) {
   }
   std::string message;
   if (!form_->Apply(&message) || !capture_options_.Check(&message) ||
-      !detector_options_.Check(&message) || !stereo_options_.Check(&message) ||
-      !arm_options_.Check(&message)) {
+      !detect_options_.Check(&message)) {
     *error = QString::fromStdString(message);
     return false;
   }
@@ -384,28 +381,24 @@ bool VerifyPanel::Start(const QString& path, QString* error) {
   Worker* worker = worker_.get();
   const Capture* run_capture = capture_.get();
   const Model model = model_;
-  const DetectorOptions detector_options = detector_options_;
-  const StereoMatchOptions stereo_options = stereo_options_;
-  const ArmOptions arm_options = arm_options_;
-  worker->thread =
-      QThread::create([worker, run_capture, model, detector_options, stereo_options, arm_options] {
-        try {
-          Detector detector({model}, run_capture->calibration(), detector_options, stereo_options,
-                            arm_options);
-          worker->detector_options = detector.options();
-          for (size_t i = 0; i < run_capture->size(); ++i) {
-            const StereoFrame frame = run_capture->Read(i);
-            FrameDetections d = detector.Process(frame);
-            Frame f;
-            f.name = frame.name;
-            f.detection = d.detections.at(0);
-            f.total_ms = d.total_ms;
-            worker->frames.push_back(std::move(f));
-          }
-        } catch (const std::exception& e) {
-          worker->error = ExceptionText(e).toStdString();
-        }
-      });
+  const DetectOptions detect_options = detect_options_;
+  worker->thread = QThread::create([worker, run_capture, model, detect_options] {
+    try {
+      Detector detector({model}, run_capture->calibration(), detect_options);
+      worker->detector_options = detector.options();
+      for (size_t i = 0; i < run_capture->size(); ++i) {
+        const StereoFrame frame = run_capture->Read(i);
+        FrameDetections d = detector.Process(frame);
+        Frame f;
+        f.name = frame.name;
+        f.detection = d.detections.at(0);
+        f.total_ms = d.total_ms;
+        worker->frames.push_back(std::move(f));
+      }
+    } catch (const std::exception& e) {
+      worker->error = ExceptionText(e).toStdString();
+    }
+  });
   connect(worker->thread, &QThread::finished, this,
           [this] { window_->Guard("Verify", [&] { OnDone(); }); });
   summary_->setText("running the detector on " + path + " ...");

@@ -137,9 +137,7 @@ class VerifyPanel : public QWidget {
 
   StudioWindow* window_;
   CaptureOptions capture_options_;
-  DetectorOptions detector_options_;
-  StereoMatchOptions stereo_options_;
-  ArmOptions arm_options_;
+  DetectOptions detect_options_;
   OptionRegistry registry_;
   OptionsForm* form_ = nullptr;
   QScrollArea* form_area_ = nullptr;

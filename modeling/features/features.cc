@@ -138,7 +138,8 @@ float IntensityCentroidAngle(const cv::Mat& gray, const cv::Point2f& pt, int rad
 }  // namespace
 
 bool FeatureOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
+  if (!CheckRegistered(*this, error)) return false;
+  auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
@@ -150,10 +151,6 @@ bool FeatureOptions::Check(std::string* error) const {
     return fail("features.type: unknown descriptor '" + descriptor() +
                 "' (known: " + JoinNames(DescriptorNames()) + ")");
   }
-  if (max_features < 10) return fail("features.max_features must be at least 10");
-  if (grid_cells < 1) return fail("features.grid_cells must be at least 1");
-  if (pyramid_levels < 1) return fail("features.pyramid_levels must be at least 1");
-  if (pyramid_scale <= 1.0) return fail("features.pyramid_scale must be above 1");
   return true;
 }
 

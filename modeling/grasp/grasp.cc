@@ -145,18 +145,7 @@ bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
 }  // namespace
 
-bool GripperOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!(max_opening_m > 0)) return fail("gripper.max_opening_m must be positive");
-  if (!(finger_length_m > 0) || !(finger_width_m > 0) || !(finger_thickness_m > 0) ||
-      !(palm_depth_m > 0)) {
-    return fail("gripper finger and palm dimensions must be positive");
-  }
-  return true;
-}
+bool GripperOptions::Check(std::string* error) const { return CheckRegistered(*this, error); }
 
 void GripperOptions::Register(OptionRegistry* r) {
   r->Add("gripper.max_opening_m", &max_opening_m, "Largest opening between the fingers, m")
@@ -201,33 +190,20 @@ std::vector<Eigen::Vector3d> GripperCornersInObject(const Grasp& grasp, const Gr
 }
 
 bool GraspSuggestOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
+  if (!CheckRegistered(*this, error)) return false;
+  auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (!(friction > 0)) return fail("grasp.friction must be positive");
-  if (top < 1) return fail("grasp.top must be at least 1");
-  if (!(normal_radius_m > 0)) return fail("grasp.normal_radius_m must be positive");
-  if (min_normal_neighbors < 3) return fail("grasp.min_normal_neighbors must be at least 3");
-  if (!(voxel_m >= 0)) return fail("grasp.voxel_m must not be negative");
-  if (!(min_width_m >= 0)) return fail("grasp.min_width_m must not be negative");
-  if (!(finger_clearance_m >= 0)) return fail("grasp.finger_clearance_m must not be negative");
-  if (!std::isfinite(plane_clearance_m)) return fail("grasp.plane_clearance_m must be finite");
-  if (!(approach_distance_m >= 0)) return fail("grasp.approach_distance_m must not be negative");
-  if (!(weight_friction >= 0 && weight_width >= 0 && weight_centre >= 0 && weight_approach >= 0) ||
-      weight_friction + weight_width + weight_centre + weight_approach <= 0) {
-    return fail("grasp.weight_* must not be negative and not all zero");
-  }
-  if (!(contact_depth_m > 0)) return fail("grasp.contact_depth_m must be positive");
-  if (!(nms_distance_m >= 0) || !(nms_angle_deg >= 0)) {
-    return fail("grasp.nms_distance_m and grasp.nms_angle_deg must not be negative");
+  if (weight_friction + weight_width + weight_centre + weight_approach <= 0) {
+    return fail("grasp.weight_* must not all be zero");
   }
   if (min_width_m + 2 * finger_clearance_m >= gripper.max_opening_m) {
     return fail(
         "grasp.min_width_m + 2 * grasp.finger_clearance_m must be below "
         "gripper.max_opening_m");
   }
-  return gripper.Check(error);
+  return true;
 }
 
 void GraspSuggestOptions::Register(OptionRegistry* r) {

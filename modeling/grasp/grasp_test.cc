@@ -66,7 +66,7 @@ Eigen::Matrix4d GraspReadyCameraFromObject(const ArmOptions& arm, const Eigen::V
 }
 
 TEST(GraspSuggest, TopSuggestionOnTheTrueBoxGripsOppositeFacesAtTheBoxWidth) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   ASSERT_NEAR(box.size_m.x(), 0.16, 1e-12);
   ASSERT_NEAR(box.size_m.y(), 0.10, 1e-12);
   const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.003, 0.0005, 5);
@@ -119,7 +119,7 @@ TEST(GraspSuggest, TopSuggestionOnTheTrueBoxGripsOppositeFacesAtTheBoxWidth) {
 }
 
 TEST(GraspSuggest, WiderGripperPrefersTheBoxCentreAndNarrowGripperFindsNothing) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0005, 6);
   GraspSuggestOptions wide;
   wide.gripper.max_opening_m = 0.2;  // Both the 0.10 and the 0.16 m sides fit now.
@@ -143,7 +143,7 @@ TEST(GraspSuggest, WiderGripperPrefersTheBoxCentreAndNarrowGripperFindsNothing) 
 }
 
 TEST(GraspSuggest, LowFrictionNarrowsTheConeAndUnreachablePosesAreDropped) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0005, 7);
   GraspSuggestOptions high, low;
   high.friction = 0.8;
@@ -164,7 +164,7 @@ TEST(GraspSuggest, LowFrictionNarrowsTheConeAndUnreachablePosesAreDropped) {
 }
 
 TEST(GraspSuggest, NormalsArePlaneNormalsPointingOutwards) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.004, 0.0, 8);
   const std::vector<Eigen::Vector3d> normals = EstimateNormals(points, 0.012, 6, box.Centre());
   int checked = 0;
@@ -268,7 +268,8 @@ TEST(GraspSuggest, BuiltSampleModelTopSuggestionGripsOppositeFacesAtTheBoxWidth)
   const std::unique_ptr<Capture> capture = Capture::Open("samples/box_orbit");
   const BuildResult built = BuildModel(*capture, BuildOptions(), nullptr);
   const Model& model = built.model;
-  const SynthObject box = MakeSynthObject("box");  // The renderer's box: 0.16 x 0.10 x 0.07 m.
+  const SynthObject box =
+      MakeSynthObject(SynthObjectKind::kBox);  // The renderer's box: 0.16 x 0.10 x 0.07 m.
   const ArmOptions arm;
   const Eigen::Matrix4d camera_from_object = GraspReadyCameraFromObject(arm, box.Centre());
   const GraspSuggestResult r =
@@ -304,7 +305,7 @@ TEST(GraspSuggest, BuiltSampleModelTopSuggestionGripsOppositeFacesAtTheBoxWidth)
 // score); turned to close across the 160 mm length (wider than the 120 mm gripper) or moved off
 // the box it holds nothing.
 TEST(GraspScore, AMovedOrTurnedGraspIsScoredAsTheSuggestionsAre) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   const std::vector<Eigen::Vector3d> points = SampleBoxFaces(box.size_m, 0.003, 0.0005, 5);
   const GraspSuggestOptions options;
   const GraspSuggestResult result = SuggestGrasps(points, options);

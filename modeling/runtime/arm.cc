@@ -18,21 +18,14 @@ double Deg(double rad) { return rad * 180.0 / kPi; }
 }  // namespace
 
 bool ArmOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
+  if (!CheckRegistered(*this, error)) return false;
+  auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (!(link1_m > 0) || !(link2_m > 0)) return fail("arm.link1_m and arm.link2_m must be positive");
-  if (!std::isfinite(mount_tx_m) || !std::isfinite(mount_ty_m) || !std::isfinite(mount_tz_m) ||
-      !std::isfinite(mount_rotation_x_deg)) {
-    return fail("arm.mount_* must be finite");
-  }
   if (theta1_min_deg > theta1_max_deg) return fail("arm.theta1_min_deg exceeds arm.theta1_max_deg");
   if (theta2_min_deg > theta2_max_deg) return fail("arm.theta2_min_deg exceeds arm.theta2_max_deg");
   if (theta3_min_deg > theta3_max_deg) return fail("arm.theta3_min_deg exceeds arm.theta3_max_deg");
-  if (theta3_min_deg < 0 || theta3_max_deg > 180) {
-    return fail("arm.theta3 limits must lie in [0, 180] deg (interior elbow angle)");
-  }
   return true;
 }
 

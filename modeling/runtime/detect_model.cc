@@ -163,8 +163,8 @@ bool Detector::Impl::Hypothesise(const std::vector<Correspondence>& corr, int mi
                                  Eigen::Matrix3d* R, Eigen::Vector3d* t, std::vector<int>* use,
                                  int* ransac_inliers) const {
   const double thr = options.pnp_reprojection_px;
-  const bool stereo_hypotheses = options.hypotheses != "pnp";
-  const bool pnp_hypotheses = options.hypotheses != "stereo";
+  const bool stereo_hypotheses = options.hypotheses != Hypotheses::kPnp;
+  const bool pnp_hypotheses = options.hypotheses != Hypotheses::kStereo;
   // The correspondences PnP RANSAC runs on: every match, or the 3D-3D RANSAC's inliers.
   std::vector<int> candidates(corr.size());
   std::iota(candidates.begin(), candidates.end(), 0);

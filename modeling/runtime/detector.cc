@@ -39,6 +39,16 @@ std::string Detector::Impl::SearchKey(const std::string& feature_key, const cv::
   return key.str();
 }
 
+bool DetectOptions::Check(std::string* error) const {
+  return detector.Check(error) && stereo.Check(error) && arm.Check(error);
+}
+
+void DetectOptions::Register(OptionRegistry* registry) {
+  detector.Register(registry);
+  stereo.Register(registry);
+  arm.Register(registry);
+}
+
 Detector::Detector(std::vector<Model> models, const StereoCalibration& calibration,
                    const DetectorOptions& options, const StereoMatchOptions& stereo_options,
                    const ArmOptions& arm_options)
@@ -95,7 +105,7 @@ Detector::Impl::ModelState Detector::Impl::MakeModelState(
     throw Error(who + ": descriptors of type " + std::to_string(model.descriptors.type()) +
                 " do not fit its feature type " + fo.type);
   }
-  const bool flann = options.matcher == "flann";
+  const bool flann = options.matcher == MatcherKind::kFlann;
   // A FLANN index cannot be cloned, so each matcher is made (and trained) on its own.
   auto make_matcher = [&]() -> cv::Ptr<cv::DescriptorMatcher> {
     if (!flann) return cv::makePtr<cv::BFMatcher>(extractor->norm_type());

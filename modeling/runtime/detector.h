@@ -147,6 +147,17 @@ struct PrecomputedFeatures {
   std::vector<Entry> entries;
 };
 
+// Every option of the online stage, registered as one set (detect.*, stereo.*, arm.*) by
+// `aerograsp detect`, the benchmarks, the studio's Verify tab and the Python Detector.
+struct DetectOptions {
+  DetectorOptions detector;
+  StereoMatchOptions stereo;
+  ArmOptions arm;
+
+  bool Check(std::string* error) const;
+  void Register(OptionRegistry* registry);
+};
+
 class Detector {
  public:
   // Throws Error when a model has no points/descriptors, an unknown feature type, when the
@@ -155,6 +166,9 @@ class Detector {
            const DetectorOptions& options = DetectorOptions(),
            const StereoMatchOptions& stereo_options = StereoMatchOptions(),
            const ArmOptions& arm_options = ArmOptions());
+  Detector(std::vector<Model> models, const StereoCalibration& calibration,
+           const DetectOptions& options)
+      : Detector(std::move(models), calibration, options.detector, options.stereo, options.arm) {}
   ~Detector();
   Detector(const Detector&) = delete;
   Detector& operator=(const Detector&) = delete;

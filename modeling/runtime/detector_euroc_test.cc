@@ -26,11 +26,11 @@ TEST(DetectorEuroc, PoseIsSteadyOnAStaticScene) {
   auto capture = Capture::Open(kEuroc);
   BuildOptions build;
   build.frame_step = 3;
-  build.segment.mode = "none";  // A room, not an object on a table.
+  build.segment.mode = SegmentMode::kNone;  // A room, not an object on a table.
   // The camera is (nearly) still over a still room: to auto that is a moving-object capture with
   // nothing moving, and to the quality report views that do not turn around an object. Both are
   // right; this test wants the room itself.
-  build.scene.mode = "static-object";
+  build.scene.mode = SceneMode::kStaticObject;
   build.quality.allow_partial = true;
   const Model model = BuildModel(*capture, build, nullptr).model;
   ASSERT_GT(model.num_points(), 500u);

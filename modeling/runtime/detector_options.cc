@@ -1,73 +1,21 @@
 #include "modeling/runtime/detector_options.h"
 
-#include <algorithm>
-
 #include "io/options.h"
-#include "modeling/runtime/pose_solvers.h"
 
 namespace aerograsp {
 
 bool DetectorOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
+  if (!CheckRegistered(*this, error)) return false;
+  auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (!(match_ratio > 0 && match_ratio <= 1)) return fail("detect.match_ratio must be in (0, 1]");
-  if (matcher != "auto" && matcher != "brute" && matcher != "flann") {
-    return fail("detect.matcher must be auto, brute or flann");
-  }
   // The extractor needs at least 10 (features.max_features); say so under this option's name.
   if (max_features != 0 && max_features < 10) {
     return fail("detect.max_features must be 0 (the model's) or at least 10");
   }
-  if (!(pnp_reprojection_px > 0)) return fail("detect.pnp_reprojection_px must be positive");
-  if (!(pnp_confidence > 0 && pnp_confidence < 1)) {
-    return fail("detect.pnp_confidence must be in (0, 1)");
-  }
-  if (pnp_iterations < 1) return fail("detect.pnp_iterations must be at least 1");
-  if (!(disparity_noise_px > 0)) return fail("detect.disparity_noise_px must be positive");
-  if (std::find(PnpMethodNames().begin(), PnpMethodNames().end(), pnp_method) ==
-      PnpMethodNames().end()) {
-    return fail("detect.pnp_method: unknown method '" + pnp_method + "'");
-  }
-  if (hypotheses != "stereo+pnp" && hypotheses != "stereo" && hypotheses != "pnp") {
-    return fail("detect.hypotheses must be stereo+pnp, stereo or pnp");
-  }
-  if (stereo_ransac_iterations < 1) return fail("detect.stereo_ransac_iterations must be >= 1");
-  if (guided_radius_px < 0 || !(guided_max_hamming > 0) || !(guided_max_l2 > 0)) {
-    return fail("detect.guided_radius_px must be >= 0 and detect.guided_max_* positive");
-  }
-  if (min_inliers < 4) return fail("detect.min_inliers must be at least 4");
-  if (min_hypothesis_inliers < 4) return fail("detect.min_hypothesis_inliers must be at least 4");
-  if (!(min_agreement_ratio >= 0 && min_agreement_ratio <= 1)) {
-    return fail("detect.min_agreement_ratio must be in [0, 1]");
-  }
-  if (!(agreement_m > 0) || agreement_disparity_px < 0) {
-    return fail("detect.agreement_m must be positive and detect.agreement_disparity_px >= 0");
-  }
-  if (window_margin_px < 0 || window_margin_ratio < 0 || window_motion_gain < 0) {
-    return fail("detect.window_margin_px/_ratio and detect.window_motion_gain must be >= 0");
-  }
-  if (window_min_px < 8) return fail("detect.window_min_px must be at least 8");
-  if (!(window_depth_ratio >= 0)) return fail("detect.window_depth_ratio must be >= 0");
   if (window_max_features != 0 && window_max_features < 10) {
     return fail("detect.window_max_features must be 0 or at least 10");
-  }
-  if (!(max_rotation_std_deg > 0)) return fail("detect.max_rotation_std_deg must be positive");
-  if (left_only_min_inliers < 6) return fail("detect.left_only_min_inliers must be at least 6");
-  if (std::find(PnpMethodNames().begin(), PnpMethodNames().end(), left_only_pnp_method) ==
-      PnpMethodNames().end()) {
-    return fail("detect.left_only_pnp_method: unknown method '" + left_only_pnp_method + "'");
-  }
-  if (left_only_iterations < 1) return fail("detect.left_only_iterations must be at least 1");
-  if (!(left_only_max_rotation_std_deg > 0)) {
-    return fail("detect.left_only_max_rotation_std_deg must be positive");
-  }
-  if (!(left_only_max_influence_deg > 0)) {
-    return fail("detect.left_only_max_influence_deg must be positive");
-  }
-  if (!(left_only_min_ambiguity_gain >= 0)) {
-    return fail("detect.left_only_min_ambiguity_gain must be >= 0");
   }
   return true;
 }
@@ -75,7 +23,7 @@ bool DetectorOptions::Check(std::string* error) const {
 void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.match_ratio", &match_ratio, "Lowe ratio for scene-to-model matching")
       .Range(0.1, 1.0);
-  r->AddChoice("detect.matcher", &matcher, {"auto", "brute", "flann"},
+  r->AddChoice("detect.matcher", &matcher,
                "Descriptor matcher (auto = brute: exact; flann: LSH or k-d trees, approximate)");
   r->Add("detect.max_features", &max_features, "Most keypoints per image (0 = the model's)").Min(0);
   r->Add("detect.pnp_reprojection_px", &pnp_reprojection_px,
@@ -83,9 +31,9 @@ void DetectorOptions::Register(OptionRegistry* r) {
       .Range(0.1, 100);
   r->Add("detect.pnp_confidence", &pnp_confidence, "PnP RANSAC confidence").Range(0.5, 0.999999);
   r->Add("detect.pnp_iterations", &pnp_iterations, "PnP RANSAC: most iterations").Min(1);
-  r->AddChoice("detect.pnp_method", &pnp_method, PnpMethodNames(),
+  r->AddChoice("detect.pnp_method", &pnp_method,
                "PnP method (classic RANSAC with a solver, or an OpenCV USAC variant)");
-  r->AddChoice("detect.hypotheses", &hypotheses, {"stereo+pnp", "stereo", "pnp"},
+  r->AddChoice("detect.hypotheses", &hypotheses,
                "Pose hypotheses: 3D-3D RANSAC on the stereo points then PnP RANSAC on its "
                "inliers, 3D-3D only, or PnP RANSAC on every match");
   r->Add("detect.stereo_ransac_iterations", &stereo_ransac_iterations,
@@ -137,7 +85,8 @@ void DetectorOptions::Register(OptionRegistry* r) {
          "stereo depth limits)")
       .Range(0, 10);
   r->Add("detect.max_rotation_std_deg", &max_rotation_std_deg,
-         "Largest 1-sigma rotation uncertainty of a detection, degrees");
+         "Largest 1-sigma rotation uncertainty of a detection, degrees")
+      .Range(0.01, 180);
   r->Add("detect.left_only", &left_only,
          "When the stereo pairs find the object weakly or not at all, also match the left "
          "keypoints without a right partner (what a near occluder hides from the right camera)");
@@ -147,13 +96,14 @@ void DetectorOptions::Register(OptionRegistry* r) {
   r->Add("detect.left_only_min_inliers", &left_only_min_inliers,
          "One-camera fallbacks: fewest final inliers")
       .Min(6);
-  r->AddChoice("detect.left_only_pnp_method", &left_only_pnp_method, PnpMethodNames(),
+  r->AddChoice("detect.left_only_pnp_method", &left_only_pnp_method,
                "One-camera fallbacks: PnP RANSAC method");
   r->Add("detect.left_only_iterations", &left_only_iterations,
          "One-camera fallbacks: most PnP RANSAC iterations")
       .Min(1);
   r->Add("detect.left_only_max_rotation_std_deg", &left_only_max_rotation_std_deg,
-         "One-camera fallbacks: largest 1-sigma rotation uncertainty, degrees");
+         "One-camera fallbacks: largest 1-sigma rotation uncertainty, degrees")
+      .Range(0.01, 180);
   r->Add("detect.left_only_max_influence_deg", &left_only_max_influence_deg,
          "One-camera fallbacks: largest rotation of the pose refined without any one inlier, deg")
       .Range(0.1, 180);

@@ -3,18 +3,54 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace aerograsp {
 
 class OptionRegistry;
 
+// Descriptor matcher: kAuto and kBrute are exact brute force (binary descriptors through a
+// built-in popcount matcher); kFlann is approximate (LSH for binary, k-d trees for float; with
+// SIFT on FAST keypoints it loses most matches).
+enum class MatcherKind { kAuto, kBrute, kFlann };
+inline const std::vector<std::string>& ChoiceNames(MatcherKind) {
+  static const std::vector<std::string> names{"auto", "brute", "flann"};
+  return names;
+}
+
+// PnP methods: OpenCV's solvers inside classic RANSAC, or one of its USAC variants.
+enum class PnpMethod {
+  kIterative,
+  kEpnp,
+  kP3p,
+  kAp3p,
+  kSqpnp,
+  kUsacDefault,
+  kUsacParallel,
+  kUsacFast,
+  kUsacAccurate,
+  kUsacProsac,
+  kUsacMagsac
+};
+inline const std::vector<std::string>& ChoiceNames(PnpMethod) {
+  static const std::vector<std::string> names{
+      "iterative",     "epnp",      "p3p",           "ap3p",        "sqpnp",      "usac_default",
+      "usac_parallel", "usac_fast", "usac_accurate", "usac_prosac", "usac_magsac"};
+  return names;
+}
+
+// Pose hypotheses: kStereoPnp ("stereo+pnp": 3D-3D RANSAC on the stereo points, then PnP RANSAC
+// on its inliers), kStereo ("stereo": 3D-3D RANSAC only), kPnp ("pnp": PnP RANSAC on every match).
+enum class Hypotheses { kStereoPnp, kStereo, kPnp };
+inline const std::vector<std::string>& ChoiceNames(Hypotheses) {
+  static const std::vector<std::string> names{"stereo+pnp", "stereo", "pnp"};
+  return names;
+}
+
 struct DetectorOptions {
   // Lowe ratio for scene-to-model matching (best / best of another model point).
   double match_ratio = 0.9;
-  // Matcher: auto | brute (both exact brute force; binary descriptors through a built-in popcount
-  // matcher) | flann (LSH for binary, k-d trees for float; approximate: with SIFT on FAST
-  // keypoints it loses most matches).
-  std::string matcher = "auto";
+  MatcherKind matcher = MatcherKind::kAuto;
   // Most keypoints per image; 0 = the model's feature configuration.
   int max_features = 0;
   // PnP RANSAC: largest reprojection error of an inlier, px.
@@ -23,12 +59,8 @@ struct DetectorOptions {
   double pnp_confidence = 0.999;
   // PnP RANSAC: most iterations.
   int pnp_iterations = 500;
-  // PnP method: iterative | epnp | p3p | ap3p | sqpnp | usac_default | usac_parallel | usac_fast |
-  // usac_accurate | usac_prosac | usac_magsac.
-  std::string pnp_method = "epnp";
-  // Pose hypotheses: stereo+pnp (3D-3D RANSAC on the stereo points, then PnP RANSAC on its
-  // inliers), stereo (3D-3D RANSAC only) or pnp (PnP RANSAC on every match).
-  std::string hypotheses = "stereo+pnp";
+  PnpMethod pnp_method = PnpMethod::kEpnp;
+  Hypotheses hypotheses = Hypotheses::kStereoPnp;
   // 3D-3D RANSAC: most iterations (fewer when the inlier ratio allows, at pnp_confidence).
   int stereo_ransac_iterations = 2000;
   // Guided matching after the first pose: radius around each projected model point, px (0 = off).
@@ -95,7 +127,7 @@ struct DetectorOptions {
   int left_only_min_inliers = 15;
   // One-camera fallbacks (left_only, right_only): PnP method and most RANSAC iterations (a
   // minimal-sample USAC solver: often only 15-25 % of these matches are right).
-  std::string left_only_pnp_method = "usac_default";
+  PnpMethod left_only_pnp_method = PnpMethod::kUsacDefault;
   int left_only_iterations = 700;
   // One-camera fallbacks (left_only, right_only): largest 1-sigma rotation uncertainty, degrees.
   double left_only_max_rotation_std_deg = 1.5;

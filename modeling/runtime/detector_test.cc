@@ -34,9 +34,9 @@ struct FrameOutcome {
 
 // Model built once per feature type for the whole test binary: three orbits of 8 frames, every
 // descriptor kept (a ground-truth model; see test_model_fixture.h).
-const Model& TruthModel(const std::string& type, const std::string& object = "box") {
+const Model& TruthModel(const std::string& type, SynthObjectKind object = SynthObjectKind::kBox) {
   static std::map<std::string, Model> models;
-  const std::string key = type + "/" + object;
+  const std::string key = type + "/" + ChoiceName(object);
   auto it = models.find(key);
   if (it == models.end()) {
     TruthModelOptions o;
@@ -62,9 +62,10 @@ const RenderedCapture& Rendered(const SynthOptions& so) {
   OptionRegistry registry;
   SynthOptions copy = so;
   copy.Register(&registry);
-  const std::string key = so.kind + "/" + so.object + "/" + std::to_string(so.frames) + "/" +
-                          std::to_string(so.width) + "x" + std::to_string(so.height) + "/" +
-                          std::to_string(so.seed) + "/" + registry.ToJson().dump();
+  const std::string key = ChoiceName(so.kind) + "/" + ChoiceName(so.object) + "/" +
+                          std::to_string(so.frames) + "/" + std::to_string(so.width) + "x" +
+                          std::to_string(so.height) + "/" + std::to_string(so.seed) + "/" +
+                          registry.ToJson().dump();
   auto it = captures.find(key);
   if (it == captures.end()) {
     RenderedCapture c;
@@ -168,7 +169,7 @@ void ExpectAccuracy(const Summary& s, const std::string& what) {
 
 SynthOptions Random(int frames, int seed) {
   SynthOptions so;
-  so.kind = "random";
+  so.kind = SynthKind::kRandom;
   so.frames = frames;
   so.width = 960;
   so.height = 540;
@@ -233,7 +234,7 @@ TEST(Detector, StereoHypothesesFindMoreThanPnpAlone) {
   DetectorOptions ours;
   ours.left_only = ours.right_only = false;  // The stereo pairs only, in both.
   DetectorOptions paper = ours;
-  paper.hypotheses = "pnp";
+  paper.hypotheses = Hypotheses::kPnp;
   paper.guided_radius_px = 0;
   const Summary with = Summarise(RenderAndDetect(so, {TruthModel("orb+orb")}, ours));
   const Summary without = Summarise(RenderAndDetect(so, {TruthModel("orb+orb")}, paper));
@@ -395,7 +396,7 @@ TEST(Detector, OptionsCheck) {
   std::string error;
   EXPECT_TRUE(DetectorOptions().Check(&error)) << error;
   DetectorOptions o;
-  o.hypotheses = "ransac";
+  o.hypotheses = static_cast<Hypotheses>(7);  // None of its names.
   EXPECT_FALSE(o.Check(&error));
   EXPECT_NE(error.find("detect.hypotheses"), std::string::npos) << error;
   o = DetectorOptions();
@@ -408,7 +409,7 @@ TEST(Detector, OptionsCheck) {
   o.stereo_ransac_iterations = 0;
   EXPECT_FALSE(o.Check(&error));
   o = DetectorOptions();
-  o.left_only_pnp_method = "magic";
+  o.left_only_pnp_method = static_cast<PnpMethod>(-1);
   EXPECT_FALSE(o.Check(&error));
   EXPECT_NE(error.find("detect.left_only_pnp_method"), std::string::npos) << error;
   o = DetectorOptions();
@@ -435,7 +436,7 @@ TEST(Detector, FlannMatcherFindsTheObjectLikeBruteForce) {
   so.width = 640;
   so.height = 360;
   DetectorOptions flann;
-  flann.matcher = "flann";
+  flann.matcher = MatcherKind::kFlann;
   ASSERT_TRUE(flann.Check(nullptr));
   const auto brute = RenderAndDetect(so, {TruthModel("orb+orb")});
   const auto approx = RenderAndDetect(so, {TruthModel("orb+orb")}, flann);
@@ -465,7 +466,7 @@ TEST(Detector, FlannMatcherFindsTheObjectLikeBruteForce) {
 
 TEST(Detector, ApproachWindowKeepsTheObjectOnceFound) {
   SynthOptions so;
-  so.kind = "approach";
+  so.kind = SynthKind::kApproach;
   so.frames = 20;
   so.width = 960;
   so.height = 540;

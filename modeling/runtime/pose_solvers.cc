@@ -16,28 +16,32 @@
 
 namespace aerograsp {
 
-const std::vector<std::string>& PnpMethodNames() {
-  static const std::vector<std::string> names = {
-      "iterative",     "epnp",      "p3p",           "ap3p",        "sqpnp",      "usac_default",
-      "usac_parallel", "usac_fast", "usac_accurate", "usac_prosac", "usac_magsac"};
-  return names;
-}
-
-int PnpFlags(const std::string& method) {
-  static const std::map<std::string, int> flags = {{"iterative", cv::SOLVEPNP_ITERATIVE},
-                                                   {"epnp", cv::SOLVEPNP_EPNP},
-                                                   {"p3p", cv::SOLVEPNP_P3P},
-                                                   {"ap3p", cv::SOLVEPNP_AP3P},
-                                                   {"sqpnp", cv::SOLVEPNP_SQPNP},
-                                                   {"usac_default", cv::USAC_DEFAULT},
-                                                   {"usac_parallel", cv::USAC_PARALLEL},
-                                                   {"usac_fast", cv::USAC_FAST},
-                                                   {"usac_accurate", cv::USAC_ACCURATE},
-                                                   {"usac_prosac", cv::USAC_PROSAC},
-                                                   {"usac_magsac", cv::USAC_MAGSAC}};
-  auto it = flags.find(method);
-  if (it == flags.end()) throw Error("detect.pnp_method: unknown method '" + method + "'");
-  return it->second;
+int PnpFlags(PnpMethod method) {
+  switch (method) {
+    case PnpMethod::kIterative:
+      return cv::SOLVEPNP_ITERATIVE;
+    case PnpMethod::kEpnp:
+      return cv::SOLVEPNP_EPNP;
+    case PnpMethod::kP3p:
+      return cv::SOLVEPNP_P3P;
+    case PnpMethod::kAp3p:
+      return cv::SOLVEPNP_AP3P;
+    case PnpMethod::kSqpnp:
+      return cv::SOLVEPNP_SQPNP;
+    case PnpMethod::kUsacDefault:
+      return cv::USAC_DEFAULT;
+    case PnpMethod::kUsacParallel:
+      return cv::USAC_PARALLEL;
+    case PnpMethod::kUsacFast:
+      return cv::USAC_FAST;
+    case PnpMethod::kUsacAccurate:
+      return cv::USAC_ACCURATE;
+    case PnpMethod::kUsacProsac:
+      return cv::USAC_PROSAC;
+    case PnpMethod::kUsacMagsac:
+      return cv::USAC_MAGSAC;
+  }
+  throw Error("unknown PnP method " + std::to_string(static_cast<int>(method)));
 }
 
 Eigen::Matrix4d PoseMatrix(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {

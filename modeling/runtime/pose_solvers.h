@@ -19,6 +19,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "modeling/runtime/detector_options.h"
+
 #include "io/matrix.h"
 
 namespace aerograsp {
@@ -85,10 +87,8 @@ std::vector<int> StereoRansac(const std::vector<Correspondence>& c,
                               double reprojection_px, int max_iterations, double confidence,
                               Eigen::Matrix3d* R_best, Eigen::Vector3d* t_best);
 
-// The PnP methods by name (DetectorOptions::pnp_method, left_only_pnp_method), and OpenCV's flag
-// of one (SOLVEPNP_* or USAC_*; throws Error for an unknown name).
-const std::vector<std::string>& PnpMethodNames();
-int PnpFlags(const std::string& method);
+// OpenCV's flag of a PnP method (SOLVEPNP_* or USAC_*).
+int PnpFlags(PnpMethod method);
 
 // cv::solvePnPRansac (`flags`: PnpFlags) on the model points and left pixels of the
 // correspondences `subset` of `c`, with the camera matrix K of the image left_px is in; the

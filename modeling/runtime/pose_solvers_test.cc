@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <Eigen/Eigenvalues>
@@ -12,6 +13,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "io/error.h"
+#include "io/options.h"
 
 namespace aerograsp {
 namespace {
@@ -161,23 +163,23 @@ TEST(PoseSolvers, PnpRansacOnASubsetReturnsIndicesIntoAll) {
   for (int i = 1; i < static_cast<int>(s.c.size()); i += 2) subset.push_back(i);
   const StereoPinhole cam = Rig();
   const cv::Matx33d K(cam.f, 0, cam.cx, 0, cam.f, cam.cy, 0, 0, 1);
-  for (const std::string method : {"epnp", "usac_default"}) {
+  for (const PnpMethod method : {PnpMethod::kEpnp, PnpMethod::kUsacDefault}) {
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
     std::vector<int> inliers;
     ASSERT_TRUE(PnpRansac(s.c, subset, K, 500, 3.0, 0.999, PnpFlags(method), &R, &t, &inliers))
-        << method;
+        << ChoiceName(method);
     int right = 0, wrong = 0;
     for (int i : inliers) {
-      EXPECT_EQ(i % 2, 1) << method;
+      EXPECT_EQ(i % 2, 1) << ChoiceName(method);
       (s.outlier[i] ? wrong : right) += 1;
     }
     int subset_inliers = 0;
     for (int i : subset) subset_inliers += s.outlier[i] ? 0 : 1;
-    EXPECT_GE(right, subset_inliers - 2) << method;
-    EXPECT_LE(wrong, 1) << method;
-    EXPECT_LT(AngleDeg(R, s.R), 1.5) << method;
-    EXPECT_LT((t - s.t).norm(), 0.02) << method;
+    EXPECT_GE(right, subset_inliers - 2) << ChoiceName(method);
+    EXPECT_LE(wrong, 1) << ChoiceName(method);
+    EXPECT_LT(AngleDeg(R, s.R), 1.5) << ChoiceName(method);
+    EXPECT_LT((t - s.t).norm(), 0.02) << ChoiceName(method);
   }
 }
 
@@ -187,14 +189,19 @@ TEST(PoseSolvers, PnpRansacFailsOnTooFewPoints) {
   Eigen::Vector3d t;
   std::vector<int> inliers = {7};
   EXPECT_FALSE(PnpRansac(s.c, {0, 1, 2}, cv::Matx33d(700, 0, 640, 0, 700, 360, 0, 0, 1), 100, 3.0,
-                         0.999, PnpFlags("epnp"), &R, &t, &inliers));
+                         0.999, PnpFlags(PnpMethod::kEpnp), &R, &t, &inliers));
 }
 
 TEST(PoseSolvers, PnpMethods) {
-  for (const std::string& name : PnpMethodNames()) EXPECT_NO_THROW(PnpFlags(name)) << name;
-  EXPECT_EQ(PnpFlags("epnp"), cv::SOLVEPNP_EPNP);
-  EXPECT_EQ(PnpFlags("usac_magsac"), cv::USAC_MAGSAC);
-  EXPECT_THROW(PnpFlags("ransac"), Error);
+  // Every name is one method, and each method has its own OpenCV flag.
+  std::set<int> flags;
+  for (size_t i = 0; i < ChoiceNames(PnpMethod{}).size(); ++i) {
+    flags.insert(PnpFlags(static_cast<PnpMethod>(i)));
+  }
+  EXPECT_EQ(flags.size(), ChoiceNames(PnpMethod{}).size());
+  EXPECT_EQ(PnpFlags(PnpMethod::kEpnp), cv::SOLVEPNP_EPNP);
+  EXPECT_EQ(PnpFlags(PnpMethod::kUsacMagsac), cv::USAC_MAGSAC);
+  EXPECT_EQ(ChoiceName(PnpMethod::kUsacMagsac), "usac_magsac");
 }
 
 TEST(PoseSolvers, Conversions) {

@@ -133,15 +133,11 @@ bool IntegerDetector(const std::string& name) {
 }  // namespace
 
 bool StereoMatchOptions::Check(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
+  if (!CheckRegistered(*this, error)) return false;
+  if (max_depth_m <= min_depth_m) {
+    if (error) *error = "stereo.min_depth_m must be below stereo.max_depth_m";
     return false;
-  };
-  if (max_row_diff_px <= 0) return fail("stereo.max_row_diff_px must be positive");
-  if (min_depth_m <= 0 || max_depth_m <= min_depth_m) {
-    return fail("stereo.min_depth_m must be positive and below stereo.max_depth_m");
   }
-  if (ratio <= 0 || ratio > 1) return fail("stereo.ratio must be in (0, 1]");
   return true;
 }
 

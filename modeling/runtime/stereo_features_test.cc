@@ -43,7 +43,7 @@ double TrueDepth(const SynthObject& box, const Eigen::Matrix4d& object_from_rect
 
 TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   SynthOptions so;
-  so.kind = "random";
+  so.kind = SynthKind::kRandom;
   so.frames = 4;
   so.width = 960;
   so.height = 540;

@@ -43,7 +43,7 @@ struct Approach {
 const Approach& RenderedApproach() {
   static const Approach approach = [] {
     SynthOptions so;
-    so.kind = "approach";
+    so.kind = SynthKind::kApproach;
     so.frames = 24;
     so.width = 960;
     so.height = 540;

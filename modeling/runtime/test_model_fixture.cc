@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
+#include "io/options.h"
 #include "io/rectify.h"
 #include "modeling/features/features.h"
 #include "modeling/runtime/stereo_features.h"
@@ -87,7 +88,7 @@ std::vector<int> Representatives(const std::vector<cv::Mat>& rows, const std::ve
 
 Model BuildTruthModel(const TruthModelOptions& o) {
   SynthOptions so;
-  so.kind = "model";
+  so.kind = SynthKind::kModel;
   so.object = o.object;
   so.frames = o.frames;
   so.width = o.width;
@@ -114,7 +115,7 @@ Model BuildTruthModel(const TruthModelOptions& o) {
   StereoMatchOptions stereo;
 
   Model model;
-  model.name = "truth-" + o.object;
+  model.name = "truth-" + ChoiceName(o.object);
   model.features = fo.ToConfig();
   model.camera = {rect.width, rect.height, rect.f, rect.cx, rect.cy, rect.baseline_m};
   std::vector<Eigen::Vector3d> sums;

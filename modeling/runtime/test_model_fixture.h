@@ -18,14 +18,15 @@
 #include <vector>
 
 #include "io/model.h"
+#include "modeling/synth/synth.h"
 
 namespace aerograsp {
 
 struct TruthModelOptions {
-  std::string feature_type = "orb+orb";  // FeatureOptions::type.
-  int max_features = 2000;               // FeatureOptions::max_features.
-  std::string object = "box";            // Synth object.
-  int frames = 16;                       // Frames per orbit.
+  std::string feature_type = "orb+orb";            // FeatureOptions::type.
+  int max_features = 2000;                         // FeatureOptions::max_features.
+  SynthObjectKind object = SynthObjectKind::kBox;  // Synth object.
+  int frames = 16;                                 // Frames per orbit.
   // Orbits (radius m, elevation deg): a near, a far and a high one (the detector's random views
   // come from 25-70 deg elevation), as a modeling capture would cover.
   std::vector<std::pair<double, double>> orbits = {{0.45, 35}, {0.8, 20}, {0.6, 65}};

@@ -372,61 +372,40 @@ const std::array<FaceFrame, 6>& BoxFaces() {
 
 int SynthOptions::FrameCount() const {
   if (frames > 0) return frames;
-  if (kind == "random") return 40;
-  if (kind == "approach") return 30;
+  if (kind == SynthKind::kRandom) return 40;
+  if (kind == SynthKind::kApproach) return 30;
   return 48;
 }
 
 bool SynthOptions::Check(std::string* error) const {
+  if (!CheckRegistered(*this, error)) return false;
   auto fail = [error](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (kind != "model" && kind != "random" && kind != "approach" && kind != "turntable") {
-    return fail("synth: kind '" + kind + "' is not one of model, random, approach, turntable");
+  if (!(max_distance_m > min_distance_m)) {
+    return fail("synth.min_distance_m must be below synth.max_distance_m");
   }
-  if (object != "box" && object != "can" && object != "plainbox") {
-    return fail("synth: object '" + object + "' is not one of box, can, plainbox");
+  if (occluded_ratio + absent_ratio > 1) {
+    return fail("synth.occluded_ratio and synth.absent_ratio must sum to at most 1");
   }
-  if (frames < 0 || frames > 100000) return fail("synth: frames must be in [0, 100000]");
-  if (width < 32 || height < 32 || width > 8192 || height > 8192) {
-    return fail("synth: image size " + std::to_string(width) + "x" + std::to_string(height) +
-                " must be within 32..8192 px on each side");
-  }
-  if (!(focal_px > 0)) return fail("synth.focal_px must be positive");
-  if (!(baseline_m > 0)) return fail("synth.baseline_m must be positive");
-  if (!(rig_rotation_deg >= 0 && rig_rotation_deg <= 10))
-    return fail("synth.rig_rotation_deg must be in [0, 10]");
-  if (!(distortion_k1 >= -0.3 && distortion_k1 <= 0.3))
-    return fail("synth.distortion_k1 must be in [-0.3, 0.3]");
-  if (!(orbit_radius_m >= 0.2)) return fail("synth.orbit_radius_m must be at least 0.2 m");
-  if (!(elevation_deg >= 5 && elevation_deg <= 85))
-    return fail("synth.elevation_deg must be in [5, 85]");
-  if (!(orbit_span_deg > 0 && orbit_span_deg <= 360))
-    return fail("synth.orbit_span_deg must be in (0, 360]");
-  if (!(min_distance_m >= 0.2 && max_distance_m > min_distance_m)) {
-    return fail("synth.min_distance_m must be at least 0.2 m and below synth.max_distance_m");
-  }
-  if (!(occluded_ratio >= 0 && absent_ratio >= 0 && occluded_ratio + absent_ratio <= 1)) {
-    return fail("synth.occluded_ratio and synth.absent_ratio must be >= 0 and sum to at most 1");
-  }
-  if (distractors < 0 || distractors > 12) return fail("synth.distractors must be in [0, 12]");
-  if (samples_per_axis < 1 || samples_per_axis > 4)
-    return fail("synth.samples_per_axis must be in [1, 4]");
-  if (!(noise_sigma >= 0 && noise_sigma <= 50)) return fail("synth.noise_sigma must be in [0, 50]");
-  if (!(exposure_jitter >= 0 && exposure_jitter <= 1))
-    return fail("synth.exposure_jitter must be in [0, 1]");
-  if (!(light_elevation_deg > 0 && light_elevation_deg <= 90))
-    return fail("synth.light_elevation_deg must be in (0, 90]");
-  if (!(ambient >= 0 && ambient <= 1)) return fail("synth.ambient must be in [0, 1]");
-  if (turntable_room_dominates && kind != "turntable")
+  if (turntable_room_dominates && kind != SynthKind::kTurntable) {
     return fail("synth.turntable_room_dominates applies to kind turntable only");
-  if (format != "png" && format != "jpg") return fail("synth.format must be png or jpg");
-  if (jpeg_quality < 1 || jpeg_quality > 100) return fail("synth.jpeg_quality must be in [1, 100]");
+  }
   return true;
 }
 
 void SynthOptions::Register(OptionRegistry* r) {
+  r->AddChoice("synth.kind", &kind,
+               "model (orbit, plain table) | random | approach | turntable (fixed rig, the object "
+               "turns on a disc in a textured room, a hand moves through)");
+  r->AddChoice("synth.object", &object, "The object rendered");
+  r->Add("synth.frames", &frames,
+         "Number of stereo frames (0: 48 for model and turntable, 40 for random, 30 for approach)")
+      .Range(0, 100000);
+  r->Add("synth.width", &width, "Image width of both cameras, px").Range(32, 8192);
+  r->Add("synth.height", &height, "Image height of both cameras, px").Range(32, 8192);
+  r->Add("synth.seed", &seed, "Seed of scene, poses, exposure and noise");
   r->Add("synth.focal_px", &focal_px, "Left focal length at 1280 px width (scales with width), px")
       .Min(1);
   r->Add("synth.baseline_m", &baseline_m, "Stereo baseline, m").Min(0.001);
@@ -469,20 +448,8 @@ void SynthOptions::Register(OptionRegistry* r) {
       .Range(0, 1);
   r->Add("synth.textures", &textures,
          "Folder with the texture photographs (empty: samples/textures)");
-  r->AddChoice("synth.format", &format, {"png", "jpg"}, "Image file format");
+  r->AddChoice("synth.format", &format, "Image file format");
   r->Add("synth.jpeg_quality", &jpeg_quality, "JPEG quality for format jpg").Range(1, 100);
-}
-
-std::string SynthObject::KindName() const {
-  switch (kind) {
-    case SynthObjectKind::kBox:
-      return "box";
-    case SynthObjectKind::kCan:
-      return "can";
-    case SynthObjectKind::kPlainBox:
-      return "plainbox";
-  }
-  return "box";
 }
 
 double SynthObject::BoundingRadius() const {
@@ -490,17 +457,9 @@ double SynthObject::BoundingRadius() const {
   return std::hypot(radius_m, 0.5 * height_m);
 }
 
-SynthObject MakeSynthObject(const std::string& kind) {
+SynthObject MakeSynthObject(SynthObjectKind kind) {
   SynthObject o;
-  if (kind == "box") {
-    o.kind = SynthObjectKind::kBox;
-  } else if (kind == "plainbox") {
-    o.kind = SynthObjectKind::kPlainBox;
-  } else if (kind == "can") {
-    o.kind = SynthObjectKind::kCan;
-  } else {
-    throw Error("synth: object '" + kind + "' is not one of box, can, plainbox");
-  }
+  o.kind = kind;
   return o;
 }
 
@@ -753,7 +712,7 @@ View SynthRenderer::Impl::MakeView(const SynthFrameTruth& f, int cam, bool with_
   View v;
   v.room_from_cam = cam_from_room.linear().transpose();
   v.centre = -v.room_from_cam * cam_from_room.translation();
-  v.textured_floor = owner->options_.kind != "model";
+  v.textured_floor = owner->options_.kind != SynthKind::kModel;
   const SynthObject& obj = owner->object_;
   auto add_box = [&](const SynthBox& box, uint8_t label, bool per_face) {
     ViewBox b;
@@ -994,14 +953,14 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   impl_->owner = this;
   calibration_ = MakeSynthCalibration(options_);
   object_ = MakeSynthObject(options_.object);
-  const bool scene = options_.kind != "model";
+  const bool scene = options_.kind != SynthKind::kModel;
   const bool turntable = moving_object();
   const double le = Rad(options_.light_elevation_deg), la = Rad(options_.light_azimuth_deg);
   impl_->light_dir =
       Eigen::Vector3d(std::cos(le) * std::cos(la), std::cos(le) * std::sin(la), std::sin(le));
 
   // Textures (only those the scene shows).
-  const std::vector<TextureSpec> specs = TextureSpecs(MakeSynthObject("box"));
+  const std::vector<TextureSpec> specs = TextureSpecs(MakeSynthObject(SynthObjectKind::kBox));
   impl_->textures.resize(kNumTextures);
   std::vector<int> needed;
   if (object_.kind == SynthObjectKind::kBox) {
@@ -1119,7 +1078,7 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
       b.size_m = draw_size();
       const double ring = scene_rng.Uniform(0.2, 0.45), az = scene_rng.Uniform(0, 2 * kPi);
       const double yaw = scene_rng.Uniform(0, kPi);
-      if (options_.kind == "approach") {
+      if (options_.kind == SynthKind::kApproach) {
         const double diff = std::remainder(az - approach_azimuth, 2 * kPi);
         if (std::abs(diff) < Rad(60)) continue;
       }
@@ -1154,9 +1113,9 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
   }
 
   // Frames.
-  const std::string ext = "." + options_.format;
+  const std::string ext = "." + ChoiceName(options_.format);
   std::vector<int> role(n, 0);  // 0 plain, 1 occluded, 2 absent.
-  if (options_.kind == "random") {
+  if (options_.kind == SynthKind::kRandom) {
     std::vector<int> order(n);
     for (int i = 0; i < n; ++i) order[i] = i;
     Rng pick(StreamSeed(options_.seed, kStreamPick, 0));
@@ -1197,14 +1156,14 @@ SynthRenderer::SynthRenderer(const SynthOptions& options)
     Rng rng(StreamSeed(options_.seed, kStreamPose, static_cast<uint64_t>(i)));
     f.exposure = std::clamp(std::exp(options_.exposure_jitter * rng.Normal()), 0.7, 1.4);
     f.object_present = role[i] != 2;
-    if (options_.kind == "model") {
+    if (options_.kind == SynthKind::kModel) {
       const double az = Rad(options_.orbit_span_deg) * i / n, el = Rad(options_.elevation_deg);
       const Eigen::Vector3d c =
           centre + options_.orbit_radius_m * Eigen::Vector3d(std::cos(el) * std::cos(az),
                                                              std::cos(el) * std::sin(az),
                                                              std::sin(el));
       f.left_from_object = LookAt(c, centre, 0);
-    } else if (options_.kind == "approach") {
+    } else if (options_.kind == SynthKind::kApproach) {
       const double s = n > 1 ? static_cast<double>(i) / (n - 1) : 0.0;
       const double smooth = s * s * (3 - 2 * s);
       const double dist =
@@ -1362,10 +1321,10 @@ std::string GroundTruthText(const nlohmann::json& j) {
 nlohmann::json SynthRenderer::GroundTruthJson() const {
   nlohmann::json j;
   const bool moving = moving_object();
-  j["kind"] = options_.kind;
+  j["kind"] = ChoiceName(options_.kind);
   j["seed"] = options_.seed;
   j["scene"] = moving ? "moving-object" : "static-object";
-  nlohmann::json obj = {{"kind", object_.KindName()}};
+  nlohmann::json obj = {{"kind", ChoiceName(object_.kind)}};
   if (object_.IsBox()) {
     obj["size_m"] = {object_.size_m.x(), object_.size_m.y(), object_.size_m.z()};
   } else {
@@ -1443,7 +1402,8 @@ SynthCaptureSummary RenderSynthCapture(const SynthOptions& options, const std::s
   try {
     WriteCalibrationYaml(renderer.calibration(), (tmp / "calibration.yaml").string());
     std::vector<int> params;
-    if (options.format == "jpg") params = {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality};
+    if (options.format == ImageFormat::kJpg)
+      params = {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality};
     BeginStage(progress, "render", renderer.size());
     for (size_t i = 0; i < renderer.size(); ++i) {
       CheckCancelled(progress);

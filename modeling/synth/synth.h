@@ -79,13 +79,35 @@ namespace aerograsp {
 class OptionRegistry;
 class Progress;
 
+// What is rendered (see the top of this file): an orbit over a plain table ("model"), random
+// views ("random"), an approach ("approach"), or a fixed rig before a turntable ("turntable").
+enum class SynthKind { kModel, kRandom, kApproach, kTurntable };
+inline const std::vector<std::string>& ChoiceNames(SynthKind) {
+  static const std::vector<std::string> names{"model", "random", "approach", "turntable"};
+  return names;
+}
+// The object: a textured box ("box"), a can ("can"), or a box with untextured faces
+// ("plainbox").
+enum class SynthObjectKind { kBox, kCan, kPlainBox };
+inline const std::vector<std::string>& ChoiceNames(SynthObjectKind) {
+  static const std::vector<std::string> names{"box", "can", "plainbox"};
+  return names;
+}
+// Image file format of written captures.
+enum class ImageFormat { kPng, kJpg };
+inline const std::vector<std::string>& ChoiceNames(ImageFormat) {
+  static const std::vector<std::string> names{"png", "jpg"};
+  return names;
+}
+
 struct SynthOptions {
-  // What to render. These five are set by `aerograsp synth`'s own flags (--kind, --object,
-  // --frames, --size, --seed) and are not part of the option registry.
-  std::string kind = "model";  // model | random | approach | turntable
-  std::string object = "box";  // box | can | plainbox
-  int frames = 0;              // Number of stereo frames; 0 = the kind's default (48/40/30/48).
-  int width = 1280;            // Image size of both cameras, px.
+  // What to render (registered as synth.kind, synth.object, synth.frames, synth.width,
+  // synth.height and synth.seed; `aerograsp synth` has the shortcut flags --kind, --object,
+  // --frames, --size WIDTHxHEIGHT and --seed).
+  SynthKind kind = SynthKind::kModel;
+  SynthObjectKind object = SynthObjectKind::kBox;
+  int frames = 0;    // Number of stereo frames; 0 = the kind's default (48/40/30/48).
+  int width = 1280;  // Image size of both cameras, px.
   int height = 720;
   int seed = 1;  // Seeds the scene, the poses, the exposure and the noise.
 
@@ -113,8 +135,8 @@ struct SynthOptions {
   double light_azimuth_deg = 30;    // Azimuth of the directional light, deg.
   double ambient = 0.35;            // Ambient light level (directional light adds up to 0.75).
   std::string textures;             // Folder with the texture photographs ("" = search, see above).
-  std::string format = "png";       // Image file format of written captures: png | jpg.
-  int jpeg_quality = 90;            // JPEG quality when format is jpg.
+  ImageFormat format = ImageFormat::kPng;  // Image file format of written captures.
+  int jpeg_quality = 90;                   // JPEG quality when format is jpg.
 
   // Frames the kind renders when `frames` is 0.
   int FrameCount() const;
@@ -123,8 +145,6 @@ struct SynthOptions {
   void Register(OptionRegistry* registry);
 };
 
-enum class SynthObjectKind { kBox, kCan, kPlainBox };
-
 // The object's geometry in the object frame (see the top of this file).
 struct SynthObject {
   SynthObjectKind kind = SynthObjectKind::kBox;
@@ -132,7 +152,6 @@ struct SynthObject {
   double radius_m = 0.033;                                     // Can only.
   double height_m = 0.12;                                      // Can only.
 
-  std::string KindName() const;  // "box", "can", "plainbox".
   bool IsBox() const { return kind != SynthObjectKind::kCan; }
   double Height() const { return IsBox() ? size_m.z() : height_m; }
   // The centre of the object's bounding box (what the cameras look at).
@@ -141,7 +160,7 @@ struct SynthObject {
   double BoundingRadius() const;
 };
 
-SynthObject MakeSynthObject(const std::string& kind);
+SynthObject MakeSynthObject(SynthObjectKind kind);
 
 // Unsigned Euclidean distance from a point to the object's closed surface (box: six faces; can:
 // side, top and bottom disc). Zero on the surface; points inside get the distance to the nearest
@@ -221,7 +240,7 @@ class SynthRenderer {
   // turntable: the rig's fixed pose in the room (other kinds: identity, there is no fixed pose).
   const Eigen::Isometry3d& left_from_room() const { return left_from_room_; }
   // turntable: the object moves in the room (gt.json "scene": "moving-object").
-  bool moving_object() const { return options_.kind == "turntable"; }
+  bool moving_object() const { return options_.kind == SynthKind::kTurntable; }
   size_t size() const { return frames_.size(); }
   const SynthFrameTruth& frame(size_t i) const { return frames_.at(i); }
 

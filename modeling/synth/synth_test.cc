@@ -18,6 +18,7 @@
 #include "io/capture.h"
 #include "io/error.h"
 #include "io/image_file.h"
+#include "io/numeric.h"
 #include "io/progress.h"
 
 namespace aerograsp {
@@ -25,7 +26,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-SynthOptions Small(const std::string& kind, int frames, int width = 640, int height = 360) {
+SynthOptions Small(SynthKind kind, int frames, int width = 640, int height = 360) {
   SynthOptions o;
   o.kind = kind;
   o.frames = frames;
@@ -87,10 +88,9 @@ float At(const cv::Mat& m, double x, double y) {
   return out.at<float>(0, 0);
 }
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
+// The q quantile (0-1) of `v` (io/numeric.h's Percentile, NaN for no values).
+double Quantile(const std::vector<double>& v, double q) {
+  return Percentile(v, static_cast<int>(q * 100 + 0.5), static_cast<double>(NAN));
 }
 
 // Samples the gradient magnitude along the image normal of a projected 3D edge segment (its
@@ -173,7 +173,7 @@ TEST(SynthTest, CalibrationIsZedLike) {
 }
 
 TEST(SynthTest, GeometryHelpers) {
-  const SynthObject box = MakeSynthObject("box");
+  const SynthObject box = MakeSynthObject(SynthObjectKind::kBox);
   const std::vector<Eigen::Vector3d> corners = ObjectCorners(box);
   ASSERT_EQ(corners.size(), 8u);
   for (const auto& c : corners) EXPECT_NEAR(DistanceToObjectSurface(box, c), 0, 1e-12);
@@ -182,35 +182,35 @@ TEST(SynthTest, GeometryHelpers) {
   EXPECT_NEAR(DistanceToObjectSurface(box, box.Centre()), 0.035, 1e-12);
   EXPECT_NEAR(DistanceToObjectSurface(box, Eigen::Vector3d(0.0, 0.0, 0.17)), 0.10, 1e-12);
   EXPECT_NEAR(DistanceToObjectSurface(box, Eigen::Vector3d(0.11, 0.09, 0.07)), 0.05, 1e-12);
-  const SynthObject can = MakeSynthObject("can");
+  const SynthObject can = MakeSynthObject(SynthObjectKind::kCan);
   EXPECT_NEAR(DistanceToObjectSurface(can, Eigen::Vector3d(0.05, 0, 0.06)), 0.017, 1e-12);
   EXPECT_NEAR(DistanceToObjectSurface(can, Eigen::Vector3d(0.0, 0.02, 0.06)), 0.013, 1e-12);
   EXPECT_NEAR(DistanceToObjectSurface(can, Eigen::Vector3d(0.0, 0.0, 0.15)), 0.03, 1e-12);
   EXPECT_NEAR(DistanceToObjectSurface(can, Eigen::Vector3d(0.036, 0.0, 0.124)), 0.005, 1e-12);
   EXPECT_EQ(ObjectCorners(can).size(), 16u);
-  EXPECT_THROW(MakeSynthObject("sphere"), Error);
 }
 
 TEST(SynthTest, OptionsCheckRejectsBadValues) {
   SynthOptions o;
   std::string error;
   EXPECT_TRUE(o.Check(&error)) << error;
-  o.kind = "orbit";
+  o.kind = static_cast<SynthKind>(9);  // None of its names.
   EXPECT_FALSE(o.Check(&error));
-  EXPECT_NE(error.find("orbit"), std::string::npos);
+  EXPECT_NE(error.find("synth.kind"), std::string::npos) << error;
   o = SynthOptions();
   o.occluded_ratio = 0.7;
   o.absent_ratio = 0.5;
   EXPECT_FALSE(o.Check(&error));
   o = SynthOptions();
-  o.format = "tiff";
+  o.format = static_cast<ImageFormat>(2);
   EXPECT_FALSE(o.Check(&error));
+  EXPECT_NE(error.find("synth.format"), std::string::npos) << error;
   EXPECT_THROW(SynthRenderer{o}, Error);
 }
 
 // Projected silhouette edges of the box land on the rendered edges, in both cameras.
 TEST(SynthTest, BoxSilhouetteEdgesMatchProjection) {
-  SynthRenderer renderer(Small("model", 8));
+  SynthRenderer renderer(Small(SynthKind::kModel, 8));
   const StereoCalibration& calib = renderer.calibration();
   const std::vector<Eigen::Vector3d> corners = ObjectCorners(renderer.object());
   std::vector<double> offsets, edge_peaks;
@@ -235,15 +235,15 @@ TEST(SynthTest, BoxSilhouetteEdgesMatchProjection) {
   ASSERT_GT(edge_peaks.size(), 20u);
   std::vector<double> abs_offsets;
   for (double o : offsets) abs_offsets.push_back(std::abs(o));
-  const double median = Percentile(abs_offsets, 0.5), p75 = Percentile(abs_offsets, 0.75);
+  const double median = Quantile(abs_offsets, 0.5), p75 = Quantile(abs_offsets, 0.75);
   const double worst_edge = *std::max_element(edge_peaks.begin(), edge_peaks.end());
   std::printf(
       "box silhouette: %zu samples on %zu edges, per-sample |offset| median %.3f px, 75%% %.3f px; "
       "edge-averaged |offset| median %.3f px, worst %.3f px\n",
-      offsets.size(), edge_peaks.size(), median, p75, Percentile(edge_peaks, 0.5), worst_edge);
+      offsets.size(), edge_peaks.size(), median, p75, Quantile(edge_peaks, 0.5), worst_edge);
   EXPECT_LE(median, 0.3);
   EXPECT_LE(p75, 1.0);
-  EXPECT_LE(Percentile(edge_peaks, 0.5), 0.25);
+  EXPECT_LE(Quantile(edge_peaks, 0.5), 0.25);
   EXPECT_LE(worst_edge, 0.75);
 }
 
@@ -373,27 +373,27 @@ StereoStats MeasureStereo(const SynthOptions& options) {
 }
 
 TEST(SynthTest, StereoMatchesObeyCalibration) {
-  const StereoStats st = MeasureStereo(Small("model", 8));
+  const StereoStats st = MeasureStereo(Small(SynthKind::kModel, 8));
   const std::vector<double>&errors = st.errors, &surface_mm = st.surface_mm,
         &ncc_true = st.ncc_true, &ncc_shifted = st.ncc_shifted;
   ASSERT_GT(errors.size(), 100u);
-  const double median = Percentile(errors, 0.5), p90 = Percentile(errors, 0.9);
+  const double median = Quantile(errors, 0.5), p90 = Quantile(errors, 0.9);
   std::printf(
       "stereo: %zu matches, |right - projected| median %.3f px, 90%% %.3f px; NCC at truth %.3f vs "
       "3 px off "
       "%.3f; distance to surface median %.3f mm, 90%% %.3f mm\n",
-      errors.size(), median, p90, Percentile(ncc_true, 0.5), Percentile(ncc_shifted, 0.5),
-      Percentile(surface_mm, 0.5), Percentile(surface_mm, 0.9));
+      errors.size(), median, p90, Quantile(ncc_true, 0.5), Quantile(ncc_shifted, 0.5),
+      Quantile(surface_mm, 0.5), Quantile(surface_mm, 0.9));
   EXPECT_LE(median, 0.15);
   EXPECT_LE(p90, 0.5);
-  EXPECT_GT(Percentile(ncc_true, 0.5), 0.97);
-  EXPECT_LT(Percentile(ncc_shifted, 0.5), Percentile(ncc_true, 0.5) - 0.2);
-  EXPECT_LE(Percentile(surface_mm, 0.5), 0.4);
-  EXPECT_LE(Percentile(surface_mm, 0.9), 1.5);
+  EXPECT_GT(Quantile(ncc_true, 0.5), 0.97);
+  EXPECT_LT(Quantile(ncc_shifted, 0.5), Quantile(ncc_true, 0.5) - 0.2);
+  EXPECT_LE(Quantile(surface_mm, 0.5), 0.4);
+  EXPECT_LE(Quantile(surface_mm, 0.9), 1.5);
 }
 
 TEST(SynthTest, SameSeedSameBytes) {
-  SynthOptions o = Small("random", 6, 320, 180);
+  SynthOptions o = Small(SynthKind::kRandom, 6, 320, 180);
   SynthRenderer a(o), b(o);
   EXPECT_EQ(a.GroundTruthJson().dump(), b.GroundTruthJson().dump());
   for (size_t i = 0; i < a.size(); i += 2) {
@@ -408,7 +408,7 @@ TEST(SynthTest, SameSeedSameBytes) {
 }
 
 TEST(SynthTest, RandomFramesFlagsAreHonest) {
-  SynthRenderer renderer(Small("random", 40, 320, 180));
+  SynthRenderer renderer(Small(SynthKind::kRandom, 40, 320, 180));
   const StereoCalibration& calib = renderer.calibration();
   int occluded = 0, absent = 0, checked_occluded = 0, checked_absent = 0;
   for (size_t i = 0; i < renderer.size(); ++i) {
@@ -484,7 +484,7 @@ TEST(SynthTest, RandomFramesFlagsAreHonest) {
 }
 
 TEST(SynthTest, ApproachDescendsTowardsTheObject) {
-  SynthRenderer renderer(Small("approach", 30, 320, 180));
+  SynthRenderer renderer(Small(SynthKind::kApproach, 30, 320, 180));
   ASSERT_EQ(renderer.size(), 30u);
   double last = 1e9;
   for (size_t i = 0; i < renderer.size(); ++i) {
@@ -505,9 +505,9 @@ TEST(SynthTest, ApproachDescendsTowardsTheObject) {
 }
 
 TEST(SynthTest, PlainBoxHasNoTexture) {
-  SynthOptions o = Small("model", 4);
+  SynthOptions o = Small(SynthKind::kModel, 4);
   o.noise_sigma = 0;
-  auto texture = [&](const std::string& object) {
+  auto texture = [&](SynthObjectKind object) {
     o.object = object;
     SynthRenderer r(o);
     const SynthStereoImages img = r.RenderFrame(1);
@@ -521,9 +521,10 @@ TEST(SynthTest, PlainBoxHasNoTexture) {
         if (mask.at<uint8_t>(y, x)) values.push_back(grad.at<float>(y, x));
       }
     }
-    return Percentile(values, 0.75);
+    return Quantile(values, 0.75);
   };
-  const double plain = texture("plainbox"), textured = texture("box");
+  const double plain = texture(SynthObjectKind::kPlainBox),
+               textured = texture(SynthObjectKind::kBox);
   std::printf("gradient 75th percentile inside the object: plainbox %.2f, box %.2f\n", plain,
               textured);
   EXPECT_LT(plain, 1.0);
@@ -532,8 +533,8 @@ TEST(SynthTest, PlainBoxHasNoTexture) {
 
 TEST(SynthTest, CanSilhouetteMatchesProjection) {
   if (!CanLabelAvailable()) GTEST_SKIP() << "../shared/data/textures (can label) not found";
-  SynthOptions o = Small("model", 8);
-  o.object = "can";
+  SynthOptions o = Small(SynthKind::kModel, 8);
+  o.object = SynthObjectKind::kCan;
   SynthRenderer renderer(o);
   const SynthObject& can = renderer.object();
   std::vector<double> offsets, edge_peaks;
@@ -558,16 +559,16 @@ TEST(SynthTest, CanSilhouetteMatchesProjection) {
   std::printf(
       "can silhouette: %zu samples, per-sample |offset| median %.3f px, 75%% %.3f px; "
       "edge-averaged worst %.3f px\n",
-      offsets.size(), Percentile(abs_offsets, 0.5), Percentile(abs_offsets, 0.75), worst_edge);
-  EXPECT_LE(Percentile(abs_offsets, 0.5), 0.3);
-  EXPECT_LE(Percentile(abs_offsets, 0.75), 1.0);
+      offsets.size(), Quantile(abs_offsets, 0.5), Quantile(abs_offsets, 0.75), worst_edge);
+  EXPECT_LE(Quantile(abs_offsets, 0.5), 0.3);
+  EXPECT_LE(Quantile(abs_offsets, 0.75), 1.0);
   EXPECT_LE(worst_edge, 0.75);
 }
 
 // Turntable: the rig stands still in the room, the object (and its disc) turns about the vertical
 // axis through its base centre by orbit_span_deg / frames per frame.
 TEST(SynthTest, TurntableTurnsTheObjectAboutItsBaseAxisUnderAFixedRig) {
-  SynthRenderer renderer(Small("turntable", 8, 320, 180));
+  SynthRenderer renderer(Small(SynthKind::kTurntable, 8, 320, 180));
   ASSERT_TRUE(renderer.moving_object());
   ASSERT_EQ(renderer.size(), 8u);
   const Eigen::Isometry3d room_from_left = renderer.left_from_room().inverse();
@@ -634,7 +635,8 @@ TEST(SynthTest, TurntableTurnsTheObjectAboutItsBaseAxisUnderAFixedRig) {
   }
   EXPECT_EQ(gt["distractors"].size(), 4u);
   EXPECT_TRUE(gt["distractors"][0].contains("T_room_from_box"));
-  const nlohmann::json model = SynthRenderer(Small("model", 2, 160, 96)).GroundTruthJson();
+  const nlohmann::json model =
+      SynthRenderer(Small(SynthKind::kModel, 2, 160, 96)).GroundTruthJson();
   EXPECT_EQ(model["scene"], "static-object");
   EXPECT_FALSE(model.contains("T_left_from_room"));
   EXPECT_FALSE(model["frames"][0].contains("T_room_from_object"));
@@ -643,7 +645,7 @@ TEST(SynthTest, TurntableTurnsTheObjectAboutItsBaseAxisUnderAFixedRig) {
 // Points just inside the box's corners project (cv::projectPoints, calibration, left_from_object)
 // onto pixels labelled object, and points on the disc's front rim onto the disc, while it turns.
 TEST(SynthTest, TurntableObjectProjectsOntoItsPixels) {
-  SynthRenderer renderer(Small("turntable", 8, 480, 270));
+  SynthRenderer renderer(Small(SynthKind::kTurntable, 8, 480, 270));
   const StereoCalibration& calib = renderer.calibration();
   const SynthObject& box = renderer.object();
   int object_hits = 0, object_points = 0, disc_hits = 0, disc_points = 0;
@@ -692,7 +694,7 @@ TEST(SynthTest, TurntableObjectProjectsOntoItsPixels) {
 // Most of the image is room that does not change at all between two frames (no noise, no
 // exposure change), while the object's pixels do.
 TEST(SynthTest, TurntableRoomStandsStillWhileTheObjectTurns) {
-  SynthOptions o = Small("turntable", 8, 320, 180);
+  SynthOptions o = Small(SynthKind::kTurntable, 8, 320, 180);
   o.noise_sigma = 0;
   o.exposure_jitter = 0;
   SynthRenderer renderer(o);
@@ -737,7 +739,7 @@ TEST(SynthTest, TurntableRoomStandsStillWhileTheObjectTurns) {
 // The "hand" is in the scene in part of the frames only, moves through the view (neither with
 // the room nor with the object) and hides little of the object.
 TEST(SynthTest, TurntableMoverPassesThroughSomeFrames) {
-  SynthRenderer renderer(Small("turntable", 12, 320, 180));
+  SynthRenderer renderer(Small(SynthKind::kTurntable, 12, 320, 180));
   std::vector<cv::Point2d> centroids;
   std::vector<Eigen::Vector3d> in_room, in_object;
   int with_mover = 0;
@@ -780,7 +782,7 @@ TEST(SynthTest, TurntableMoverPassesThroughSomeFrames) {
 
 // synth.turntable_room_dominates: the object is small, the static room fills the image.
 TEST(SynthTest, TurntableRoomDominatesMakesTheObjectSmall) {
-  SynthOptions o = Small("turntable", 4, 320, 180);
+  SynthOptions o = Small(SynthKind::kTurntable, 4, 320, 180);
   const SynthRenderer near(o);
   o.turntable_room_dominates = true;
   const SynthRenderer far(o);
@@ -797,13 +799,13 @@ TEST(SynthTest, TurntableRoomDominatesMakesTheObjectSmall) {
   EXPECT_EQ(far.distractors().size(), 8u);
   EXPECT_NEAR((far.frame(0).left_from_object * far.object().Centre()).norm(), 1.2, 1e-9);
   std::string error;
-  o.kind = "model";
+  o.kind = SynthKind::kModel;
   EXPECT_FALSE(o.Check(&error));
   EXPECT_NE(error.find("turntable_room_dominates"), std::string::npos);
 }
 
 TEST(SynthTest, TurntableSameSeedSameBytes) {
-  const SynthOptions o = Small("turntable", 8, 160, 96);
+  const SynthOptions o = Small(SynthKind::kTurntable, 8, 160, 96);
   SynthRenderer a(o), b(o);
   EXPECT_EQ(a.GroundTruthJson().dump(), b.GroundTruthJson().dump());
   for (size_t i : {0u, 3u}) {
@@ -822,8 +824,8 @@ TEST(SynthTest, WritesTheCaptureLayoutAtomically) {
   const fs::path root =
       fs::temp_directory_path() / ("aerograsp_synth_test_" + std::to_string(::getpid()));
   fs::remove_all(root);
-  SynthOptions o = Small("random", 5, 160, 96);
-  o.format = "jpg";
+  SynthOptions o = Small(SynthKind::kRandom, 5, 160, 96);
+  o.format = ImageFormat::kJpg;
   const fs::path out = root / "cap", again = root / "again";
   const SynthCaptureSummary s = RenderSynthCapture(o, out.string(), false, nullptr);
   EXPECT_EQ(s.frames, 5);

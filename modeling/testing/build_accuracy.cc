@@ -1,4 +1,5 @@
 #include "modeling/testing/build_accuracy.h"
+#include "io/numeric.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -72,8 +73,7 @@ BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
   if (!sigma.empty()) {
     a.points_within_2_sigma = within2 / static_cast<double>(sigma.size());
     a.points_within_3_sigma = within3 / static_cast<double>(sigma.size());
-    std::nth_element(sigma.begin(), sigma.begin() + sigma.size() / 2, sigma.end());
-    a.median_sigma_m = sigma[sigma.size() / 2];
+    a.median_sigma_m = Median(sigma);
   }
   std::sort(dist.begin(), dist.end());
   a.median_surface_m = dist.empty() ? 1.0 : dist[dist.size() / 2];
