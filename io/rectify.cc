@@ -10,8 +10,8 @@
 
 #include "io/capture.h"
 #include "io/error.h"
-#include "io/numeric.h"
 #include "io/image_file.h"
+#include "io/numeric.h"
 #include "io/options.h"
 #include "io/progress.h"
 
