@@ -81,6 +81,27 @@ void RectifiedStereo::RectifyRight(const cv::Mat& image, cv::Mat* rectified) con
   Remap(image, map_right_x, map_right_y, width, height, "right", rectified);
 }
 
+void RectifiedStereo::RectifyRows(int camera, const cv::Mat& image, int y0, int y1,
+                                  cv::Mat* rectified) const {
+  if (image.cols != width || image.rows != height) {
+    throw Error(std::string("rectify ") + (camera == 0 ? "left" : "right") + ": image is " +
+                std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                " but the rectification is for " + std::to_string(width) + "x" +
+                std::to_string(height));
+  }
+  if (rectified->rows != height || rectified->cols != width || rectified->type() != image.type()) {
+    *rectified = cv::Mat::zeros(height, width, image.type());
+  }
+  y0 = std::max(0, y0);
+  y1 = std::min(height, y1);
+  if (y1 <= y0) return;
+  const cv::Mat& mx = camera == 0 ? map_left_x : map_right_x;
+  const cv::Mat& my = camera == 0 ? map_left_y : map_right_y;
+  cv::Mat band = rectified->rowRange(y0, y1);
+  cv::remap(image, band, mx.rowRange(y0, y1), my.rowRange(y0, y1), cv::INTER_LINEAR,
+            cv::BORDER_CONSTANT);
+}
+
 bool RectificationCheckOptions::Check(std::string* error) const {
   return CheckRegistered(*this, error);
 }

@@ -45,6 +45,10 @@ struct RectifiedStereo {
     RectifyLeft(left, left_rect);
     RectifyRight(right, right_rect);
   }
+  // Rows [y0, y1) of the rectified image of camera 0 (left) or 1 (right), into the same rows of
+  // `*rectified` (allocated full size, zero, when it is not already): each pixel as the whole
+  // remap gives it, for searches that read only a band of rows.
+  void RectifyRows(int camera, const cv::Mat& image, int y0, int y1, cv::Mat* rectified) const;
 };
 
 // Rectification check: how well rows correspond after rectification on real images.

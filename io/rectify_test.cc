@@ -122,5 +122,29 @@ TEST(RectifiedStereo, AlignsRowsOfTheRealChessboardPairs) {
   ExpectRowsAligned(*capture, 2, 2.0);
 }
 
+// A band of rows rectified alone is pixel for pixel the whole remap's band; the rest is black,
+// and bands added later fill in what a whole remap gives.
+TEST(RectifiedStereo, RowBandsAreThoseOfTheWholeRemap) {
+  const RectifiedStereo r = RectifiedStereo::Compute(Rig());
+  cv::Mat image(480, 640, CV_8UC1);
+  cv::randu(image, 0, 256);
+  cv::Mat whole_left, whole_right;
+  r.Rectify(image, image, &whole_left, &whole_right);
+  for (int camera : {0, 1}) {
+    const cv::Mat& whole = camera == 0 ? whole_left : whole_right;
+    cv::Mat band;
+    r.RectifyRows(camera, image, 100, 230, &band);
+    ASSERT_EQ(band.size(), whole.size());
+    EXPECT_EQ(cv::norm(band.rowRange(100, 230), whole.rowRange(100, 230), cv::NORM_INF), 0);
+    EXPECT_EQ(cv::countNonZero(band.rowRange(0, 100)), 0);
+    EXPECT_EQ(cv::countNonZero(band.rowRange(230, 480)), 0);
+    r.RectifyRows(camera, image, -20, 100, &band);
+    r.RectifyRows(camera, image, 230, 999, &band);
+    EXPECT_EQ(cv::norm(band, whole, cv::NORM_INF), 0) << camera;
+  }
+  cv::Mat small(240, 320, CV_8UC1, cv::Scalar(0)), out;
+  ExpectError([&] { r.RectifyRows(0, small, 0, 10, &out); }, {"320x240", "640x480"});
+}
+
 }  // namespace
 }  // namespace aerograsp

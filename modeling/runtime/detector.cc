@@ -210,17 +210,47 @@ FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
 FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
                                   const cv::Mat& right, double timestamp_s) {
   Stopwatch clock;
-  cv::Mat left_rect, right_rect;
-  Rectify(name, left, right, &left_rect, &right_rect);
-  const double rectify_ms = clock.ElapsedMs();
-  FrameDetections out = ProcessRectified(name, left_rect, right_rect, timestamp_s);
-  out.rectify_ms = rectify_ms;
+  FrameImages images;
+  Gray(name, left, right, &images.left_gray, &images.right_gray);
+  if (impl_->options.rectify_window) {
+    images.rectified = &impl_->rectified;  // Rectified as the searches need it.
+  } else {
+    impl_->rectified.Rectify(images.left_gray, images.right_gray, &images.left_rect,
+                             &images.right_rect);
+  }
+  const double prepare_ms = clock.ElapsedMs();
+  FrameDetections out = ProcessImages(name, &images, timestamp_s, nullptr);
+  out.rectify_ms = prepare_ms + out.rectify_ms;
   out.total_ms = clock.ElapsedMs();
   return out;
 }
 
-void Detector::Rectify(const std::string& name, const cv::Mat& left, const cv::Mat& right,
-                       cv::Mat* left_rect, cv::Mat* right_rect) const {
+// Rows rectified beyond a searched window, for the filters of the feature detectors (ORB's
+// 31-pixel patches and FAST border, the blur before it) that read past a region's edge.
+constexpr int kRectifyMarginPx = 64;
+
+void Detector::FrameImages::Ensure(int camera, int y0, int y1) {
+  if (!rectified) return;  // Given whole.
+  y0 = std::max(0, y0);
+  y1 = std::min(rectified->height, y1);
+  if (y1 <= y0) return;
+  const cv::Mat& gray = camera == 0 ? left_gray : right_gray;
+  cv::Mat* out = camera == 0 ? &left_rect : &right_rect;
+  int& a = lo[camera];
+  int& b = hi[camera];
+  Stopwatch clock;
+  if (a == b) {  // Nothing yet.
+    rectified->RectifyRows(camera, gray, y0, y1, out);
+    a = y0, b = y1;
+  } else {  // Keep one contiguous band: add what lies above and below it.
+    if (y0 < a) rectified->RectifyRows(camera, gray, y0, a, out), a = y0;
+    if (y1 > b) rectified->RectifyRows(camera, gray, b, y1, out), b = y1;
+  }
+  ms += clock.ElapsedMs();
+}
+
+void Detector::Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+                    cv::Mat* left_gray, cv::Mat* right_gray) const {
   const RectifiedStereo& r = impl_->rectified;
   for (const cv::Mat* image : {&left, &right}) {
     if (image->empty() || image->cols != r.width || image->rows != r.height) {
@@ -231,18 +261,24 @@ void Detector::Rectify(const std::string& name, const cv::Mat& left, const cv::M
       throw Error(m.str());
     }
   }
-  cv::Mat gray[2];
+  cv::Mat* gray[2] = {left_gray, right_gray};
   const cv::Mat* in[2] = {&left, &right};
   for (int i = 0; i < 2; ++i) {
     if (in[i]->channels() == 3) {
-      cv::cvtColor(*in[i], gray[i], cv::COLOR_BGR2GRAY);
+      cv::cvtColor(*in[i], *gray[i], cv::COLOR_BGR2GRAY);
     } else if (in[i]->channels() == 4) {
-      cv::cvtColor(*in[i], gray[i], cv::COLOR_BGRA2GRAY);
+      cv::cvtColor(*in[i], *gray[i], cv::COLOR_BGRA2GRAY);
     } else {
-      gray[i] = *in[i];
+      *gray[i] = *in[i];
     }
   }
-  r.Rectify(gray[0], gray[1], left_rect, right_rect);
+}
+
+void Detector::Rectify(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+                       cv::Mat* left_rect, cv::Mat* right_rect) const {
+  cv::Mat gray[2];
+  Gray(name, left, right, &gray[0], &gray[1]);
+  impl_->rectified.Rectify(gray[0], gray[1], left_rect, right_rect);
 }
 
 FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Mat& left_rect,
@@ -253,18 +289,27 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
 FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Mat& left_rect,
                                            const cv::Mat& right_rect, double timestamp_s,
                                            PrecomputedFeatures* precomputed) {
-  Impl& d = *impl_;
-  Stopwatch clock;
-  if (!std::isfinite(timestamp_s)) {
-    throw Error("frame " + name + ": timestamp " + std::to_string(timestamp_s) +
-                " is not a finite number of seconds");
-  }
+  const Impl& d = *impl_;
   if (left_rect.type() != CV_8UC1 || right_rect.type() != CV_8UC1 ||
       left_rect.size() != right_rect.size() || left_rect.cols != d.rectified.width ||
       left_rect.rows != d.rectified.height) {
     throw Error("frame " + name + ": rectified images must be grey (CV_8UC1) and of the " +
                 "rectified size " + std::to_string(d.rectified.width) + "x" +
                 std::to_string(d.rectified.height));
+  }
+  FrameImages images;
+  images.left_rect = left_rect;
+  images.right_rect = right_rect;
+  return ProcessImages(name, &images, timestamp_s, precomputed);
+}
+
+FrameDetections Detector::ProcessImages(const std::string& name, FrameImages* images,
+                                        double timestamp_s, PrecomputedFeatures* precomputed) {
+  Impl& d = *impl_;
+  Stopwatch clock;
+  if (!std::isfinite(timestamp_s)) {
+    throw Error("frame " + name + ": timestamp " + std::to_string(timestamp_s) +
+                " is not a finite number of seconds");
   }
   // A time that does not increase: nothing can be predicted from the last frames.
   if (d.has_time && !(timestamp_s > d.last_time)) Reset();
@@ -289,10 +334,10 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
     // The window, then (when that fails) the whole frame in the same frame.
     const cv::Rect window = d.options.moving_window ? search.window() : d.full;
     const bool retry = window != d.full && d.options.retry_full_frame;
-    Detection det = d.SearchModel(m, window, !retry, left_rect, right_rect, &cache);
+    Detection det = d.SearchModel(m, window, !retry, images, &cache);
     if (!det.found && retry) {
       const DetectionTimings windowed = det.time;
-      det = d.SearchModel(m, d.full, true, left_rect, right_rect, &cache);
+      det = d.SearchModel(m, d.full, true, images, &cache);
       det.time.features_ms += windowed.features_ms;
       det.time.stereo_ms += windowed.stereo_ms;
       det.time.matching_ms += windowed.matching_ms;
@@ -302,13 +347,13 @@ FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Ma
     search.Update(det.found, det.left_rect_from_object, timestamp_s);
     out.detections.push_back(std::move(det));
   }
+  out.rectify_ms = images->ms;
   out.total_ms = clock.ElapsedMs();
   return out;
 }
 
 Detection Detector::Impl::SearchModel(size_t m, const cv::Rect& window, bool last,
-                                      const cv::Mat& left_rect, const cv::Mat& right_rect,
-                                      FeatureCache* cache) const {
+                                      FrameImages* images, FeatureCache* cache) const {
   const ModelState& s = states[m];
   const bool whole = window == full;
   // Inside a window the stereo pairs are searched in the last pose's depth range only (`band`).
@@ -320,6 +365,14 @@ Detection Detector::Impl::SearchModel(size_t m, const cv::Rect& window, bool las
     band = true;
     if (stereo.max_depth_m <= stereo.min_depth_m) stereo = stereo_options, band = false;
   }
+  // The rows this search reads: the window's, plus a margin for the detectors' filters (they
+  // read past a region's edge) and, in the right image, the stereo row tolerance.
+  const int margin = kRectifyMarginPx;
+  const int pad_y = static_cast<int>(std::ceil(stereo.max_row_diff_px)) + 2;
+  images->Ensure(0, window.y - margin, window.y + window.height + margin);
+  images->Ensure(1, window.y - pad_y - margin, window.y + window.height + pad_y + margin);
+  const cv::Mat& left_rect = images->left_rect;
+  const cv::Mat& right_rect = images->right_rect;
   // The stereo features of this search, computed once per frame.
   const std::string key = SearchKey(whole ? s.feature_key : s.window_feature_key, window, stereo);
   auto it = cache->find(key);

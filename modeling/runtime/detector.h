@@ -217,6 +217,13 @@ class Detector {
 
  private:
   struct Impl;
+  struct FrameImages;  // The rectified images of one frame (detector_impl.h).
+  // Grey conversion with the size checks of Rectify.
+  void Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_gray,
+            cv::Mat* right_gray) const;
+  // What Process and ProcessRectified share: the searches of every model in one frame.
+  FrameDetections ProcessImages(const std::string& name, FrameImages* images, double timestamp_s,
+                                PrecomputedFeatures* precomputed);
   std::unique_ptr<Impl> impl_;
 };
 

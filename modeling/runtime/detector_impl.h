@@ -44,6 +44,21 @@ double ScaleWeight(double size, double base_size);
 void TakePair(const StereoFeatures& f, int q, double base_size, double aligned_weight,
               Correspondence* c);
 
+// The rectified images of one frame. Given whole (ProcessRectified), or rectified on demand
+// (Process with detect.rectify_window): a search asks for the rows it reads (Ensure) and only
+// those are remapped, each row band once; the rest stays black and is never read.
+struct Detector::FrameImages {
+  cv::Mat left_rect, right_rect;
+  // On demand only: the grey input images and the rows rectified so far, [lo, hi) per camera.
+  const RectifiedStereo* rectified = nullptr;
+  cv::Mat left_gray, right_gray;
+  int lo[2] = {0, 0}, hi[2] = {0, 0};
+  double ms = 0;  // Time spent rectifying on demand.
+
+  // Rectifies rows [y0, y1) of camera 0 (left) or 1 (right), if not done yet.
+  void Ensure(int camera, int y0, int y1);
+};
+
 struct Detector::Impl {
   struct ModelState {
     std::shared_ptr<FeatureExtractor> extractor;
@@ -105,8 +120,8 @@ struct Detector::Impl {
   // Model m searched in `window` (features from `cache`, computed there when missing), then the
   // one-camera fallbacks when `last` (no full-frame retry follows) and the stereo search did not
   // find it, or only weakly; a pose whose object leaves the searched depth band is dropped.
-  Detection SearchModel(size_t m, const cv::Rect& window, bool last, const cv::Mat& left_rect,
-                        const cv::Mat& right_rect, FeatureCache* cache) const;
+  Detection SearchModel(size_t m, const cv::Rect& window, bool last, Detector::FrameImages* images,
+                        FeatureCache* cache) const;
   // The left and right fallbacks on `f` (at once when both are on); a found pose replaces `det`
   // when det was not found or has fewer inliers. Their time is added to det's.
   void RunOneCameraFallbacks(size_t m, const StereoFeatures& f, const PointMatches& pair_matches,

@@ -113,6 +113,8 @@ void DetectorOptions::Register(OptionRegistry* r) {
       .Min(0);
   r->Add("detect.retry_full_frame", &retry_full_frame,
          "When the windowed search fails, search the whole frame at once");
+  r->Add("detect.rectify_window", &rectify_window,
+         "Rectify only the image rows a windowed search reads (same pixels, less time)");
 }
 
 }  // namespace aerograsp

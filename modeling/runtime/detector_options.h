@@ -143,6 +143,10 @@ struct DetectorOptions {
   // When the windowed search fails, search the whole frame in the same frame (instead of from
   // the next frame on, as Algorithm 2 does).
   bool retry_full_frame = true;
+  // Detector::Process: rectify only the rows a windowed search reads (the window's, with a margin
+  // for the detectors' filters and, in the right image, the row tolerance), not whole images.
+  // The searched pixels are the same either way.
+  bool rectify_window = true;
 
   // False, with the first problem in `error`, when an option is out of its range or names an
   // unknown method.
