@@ -29,6 +29,23 @@ std::string FeatureKey(const FeatureOptions& options) {
   return registry.ToJson().dump();
 }
 
+// Per row of a remap table (CV_16SC2: integer x, y; or CV_32FC2), the input rows [first, last)
+// it reads: its smallest and largest y, and the row below for the bilinear interpolation.
+std::vector<cv::Vec2i> SourceRows(const cv::Mat& map, int input_rows) {
+  std::vector<cv::Vec2i> rows(static_cast<size_t>(map.rows));
+  for (int r = 0; r < map.rows; ++r) {
+    int lo = input_rows, hi = 0;
+    for (int c = 0; c < map.cols; ++c) {
+      const int y = map.type() == CV_16SC2
+                        ? map.at<cv::Vec2s>(r, c)[1]
+                        : static_cast<int>(std::floor(map.at<cv::Vec2f>(r, c)[1]));
+      lo = std::min(lo, y);
+      hi = std::max(hi, y + 2);
+    }
+    rows[static_cast<size_t>(r)] = {std::clamp(lo, 0, input_rows), std::clamp(hi, 0, input_rows)};
+  }
+  return rows;
+}
 }  // namespace
 
 std::string Detector::Impl::SearchKey(const std::string& feature_key, const cv::Rect& window,
@@ -65,6 +82,10 @@ Detector::Detector(std::vector<Model> models, const StereoCalibration& calibrati
   d.stereo_options = stereo_options;
   d.arm_options = arm_options;
   d.rectified = RectifiedStereo::Compute(calibration);
+  for (int c = 0; c < 2; ++c) {
+    const cv::Mat& map = c == 0 ? d.rectified.map_left_x : d.rectified.map_right_x;
+    d.source_rows[c] = SourceRows(map, d.rectified.height);
+  }
   d.left_from_left_rect = ToEigen(d.rectified.LeftFromLeftRect());
   d.arm_from_camera = arm_options.ArmFromCamera();
   d.pinhole = {d.rectified.f, d.rectified.cx, d.rectified.cy, d.rectified.baseline_m};
@@ -211,12 +232,14 @@ FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
                                   const cv::Mat& right, double timestamp_s) {
   Stopwatch clock;
   FrameImages images;
-  Gray(name, left, right, &images.left_gray, &images.right_gray);
-  if (impl_->options.rectify_window) {
-    images.rectified = &impl_->rectified;  // Rectified as the searches need it.
+  if (impl_->options.rectify_window) {  // Converted and rectified as the searches need it.
+    CheckSizes(name, left, right);
+    images.rectified = &impl_->rectified;
+    images.source_rows = impl_->source_rows;
+    images.input[0] = &left;
+    images.input[1] = &right;
   } else {
-    impl_->rectified.Rectify(images.left_gray, images.right_gray, &images.left_rect,
-                             &images.right_rect);
+    Rectify(name, left, right, &images.left_rect, &images.right_rect);
   }
   const double prepare_ms = clock.ElapsedMs();
   FrameDetections out = ProcessImages(name, &images, timestamp_s, nullptr);
@@ -234,33 +257,59 @@ void Detector::FrameImages::Ensure(int camera, int y0, int y1) {
   y0 = std::max(0, y0);
   y1 = std::min(rectified->height, y1);
   if (y1 <= y0) return;
-  const cv::Mat& gray = camera == 0 ? left_gray : right_gray;
-  cv::Mat* out = camera == 0 ? &left_rect : &right_rect;
   int& a = lo[camera];
   int& b = hi[camera];
+  if (a <= y0 && y1 <= b) return;
   Stopwatch clock;
+  // The input rows the new rows read, in grey.
+  int s0 = rectified->height, s1 = 0;
+  for (int y = y0; y < y1; ++y) {
+    s0 = std::min(s0, source_rows[camera][static_cast<size_t>(y)][0]);
+    s1 = std::max(s1, source_rows[camera][static_cast<size_t>(y)][1]);
+  }
+  EnsureGray(camera, s0, s1);
+  const cv::Mat& g = gray[camera];
+  cv::Mat* out = camera == 0 ? &left_rect : &right_rect;
   if (a == b) {  // Nothing yet.
-    rectified->RectifyRows(camera, gray, y0, y1, out);
+    rectified->RectifyRows(camera, g, y0, y1, out);
     a = y0, b = y1;
   } else {  // Keep one contiguous band: add what lies above and below it.
-    if (y0 < a) rectified->RectifyRows(camera, gray, y0, a, out), a = y0;
-    if (y1 > b) rectified->RectifyRows(camera, gray, b, y1, out), b = y1;
+    if (y0 < a) rectified->RectifyRows(camera, g, y0, a, out), a = y0;
+    if (y1 > b) rectified->RectifyRows(camera, g, b, y1, out), b = y1;
   }
   ms += clock.ElapsedMs();
 }
 
+void Detector::FrameImages::EnsureGray(int camera, int y0, int y1) {
+  const cv::Mat& in = *input[camera];
+  cv::Mat& g = gray[camera];
+  if (in.channels() == 1) {  // Already grey: used as it is.
+    g = in;
+    return;
+  }
+  if (g.empty()) g.create(in.rows, in.cols, CV_8UC1);
+  y0 = std::max(0, y0);
+  y1 = std::min(in.rows, y1);
+  auto convert = [&](int from, int to) {
+    if (to <= from) return;
+    cv::Mat rows = g.rowRange(from, to);
+    cv::cvtColor(in.rowRange(from, to), rows,
+                 in.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  };
+  int& a = gray_lo[camera];
+  int& b = gray_hi[camera];
+  if (a == b) {
+    convert(y0, y1);
+    a = y0, b = y1;
+    return;
+  }
+  if (y0 < a) convert(y0, a), a = y0;
+  if (y1 > b) convert(b, y1), b = y1;
+}
+
 void Detector::Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right,
                     cv::Mat* left_gray, cv::Mat* right_gray) const {
-  const RectifiedStereo& r = impl_->rectified;
-  for (const cv::Mat* image : {&left, &right}) {
-    if (image->empty() || image->cols != r.width || image->rows != r.height) {
-      std::ostringstream m;
-      m << "frame " << name << ": " << (image == &left ? "left" : "right") << " image is "
-        << image->cols << "x" << image->rows << ", the calibration expects " << r.width << "x"
-        << r.height;
-      throw Error(m.str());
-    }
-  }
+  CheckSizes(name, left, right);
   cv::Mat* gray[2] = {left_gray, right_gray};
   const cv::Mat* in[2] = {&left, &right};
   for (int i = 0; i < 2; ++i) {
@@ -270,6 +319,20 @@ void Detector::Gray(const std::string& name, const cv::Mat& left, const cv::Mat&
       cv::cvtColor(*in[i], *gray[i], cv::COLOR_BGRA2GRAY);
     } else {
       *gray[i] = *in[i];
+    }
+  }
+}
+
+void Detector::CheckSizes(const std::string& name, const cv::Mat& left,
+                          const cv::Mat& right) const {
+  const RectifiedStereo& r = impl_->rectified;
+  for (const cv::Mat* image : {&left, &right}) {
+    if (image->empty() || image->cols != r.width || image->rows != r.height) {
+      std::ostringstream m;
+      m << "frame " << name << ": " << (image == &left ? "left" : "right") << " image is "
+        << image->cols << "x" << image->rows << ", the calibration expects " << r.width << "x"
+        << r.height;
+      throw Error(m.str());
     }
   }
 }

@@ -218,6 +218,8 @@ class Detector {
  private:
   struct Impl;
   struct FrameImages;  // The rectified images of one frame (detector_impl.h).
+  // Throws Error naming the frame when an image is empty or not of the calibration's size.
+  void CheckSizes(const std::string& name, const cv::Mat& left, const cv::Mat& right) const;
   // Grey conversion with the size checks of Rectify.
   void Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_gray,
             cv::Mat* right_gray) const;

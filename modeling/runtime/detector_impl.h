@@ -49,14 +49,21 @@ void TakePair(const StereoFeatures& f, int q, double base_size, double aligned_w
 // those are remapped, each row band once; the rest stays black and is never read.
 struct Detector::FrameImages {
   cv::Mat left_rect, right_rect;
-  // On demand only: the grey input images and the rows rectified so far, [lo, hi) per camera.
+  // On demand only: the input images (colour or grey), their grey conversion, the input rows
+  // each rectified row reads (`source_rows`), and the rows done so far, [lo, hi) per camera:
+  // rectified (`lo`, `hi`) and converted to grey (`gray_lo`, `gray_hi`).
   const RectifiedStereo* rectified = nullptr;
-  cv::Mat left_gray, right_gray;
+  const std::vector<cv::Vec2i>* source_rows = nullptr;  // [2]: per camera.
+  const cv::Mat* input[2] = {nullptr, nullptr};
+  cv::Mat gray[2];
   int lo[2] = {0, 0}, hi[2] = {0, 0};
-  double ms = 0;  // Time spent rectifying on demand.
+  int gray_lo[2] = {0, 0}, gray_hi[2] = {0, 0};
+  double ms = 0;  // Time spent converting and rectifying on demand.
 
   // Rectifies rows [y0, y1) of camera 0 (left) or 1 (right), if not done yet.
   void Ensure(int camera, int y0, int y1);
+  // Converts input rows [y0, y1) of a camera to grey, if not done yet.
+  void EnsureGray(int camera, int y0, int y1);
 };
 
 struct Detector::Impl {
@@ -102,6 +109,8 @@ struct Detector::Impl {
   StereoMatchOptions stereo_options;
   ArmOptions arm_options;
   RectifiedStereo rectified;
+  // Per camera and rectified row: the input rows [first, last) its remap reads.
+  std::vector<cv::Vec2i> source_rows[2];
   Eigen::Matrix4d left_from_left_rect = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d arm_from_camera = Eigen::Matrix4d::Identity();
   StereoPinhole pinhole;
