@@ -249,7 +249,7 @@ void Model::Validate() const {
     const auto fail = [&](const std::string& what) {
       throw Error(where + "view " + std::to_string(i) + " ('" + view.name + "'): " + what);
     };
-    const Eigen::Matrix4d& T = view.cam_from_object;
+    const Eigen::Matrix4d& T = view.left_rect_from_object;
     if (!AllFinite(T) || !IsRotation(T.topLeftCorner<3, 3>(), 1e-6) ||
         !T.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
       fail("cam_from_object is not a rigid transform");

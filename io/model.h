@@ -60,8 +60,9 @@ struct ModelingView {
   std::string name;        // Frame name in the capture ("000012.png").
   std::string left_image;  // Image paths relative to the capture ("left/000012.png").
   std::string right_image;
-  // Pose of the rectified left camera of this frame.
-  Eigen::Matrix4d cam_from_object = Eigen::Matrix4d::Identity();
+  // Pose of the rectified left camera of this frame (stored under the key `cam_from_object` in
+  // the .agm and JSON export; frames in docs/frames.md).
+  Eigen::Matrix4d left_rect_from_object = Eigen::Matrix4d::Identity();
   int num_observations = 0;
   double mean_reprojection_error_px = 0;
 };

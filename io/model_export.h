@@ -29,7 +29,7 @@ nlohmann::json ModelSummary(const Model& model);
 //   the calibration has non-zero k3..k6; principal points shifted by +0.5 to COLMAP's pixel
 //   convention (the centre of the top-left pixel is (0.5, 0.5));
 // - for view i, image 2i+1 = view.left_image (left camera, left_from_object =
-//   left_from_left_rect * cam_from_object) and image 2i+2 = view.right_image
+//   left_from_left_rect * view.left_rect_from_object) and image 2i+2 = view.right_image
 //   (right_from_object = right_from_left * left_from_object); POINTS2D are the view's
 //   observations mapped from rectified to original distorted pixels, sorted by point;
 // - POINT3D_ID = point index + 1, ERROR = mean distance (px) between the track's 2D points and

@@ -49,7 +49,7 @@ std::vector<std::array<Eigen::Matrix4d, 2>> OriginalCamFromObject(const Model& m
       calib.right_from_left_t[0], calib.right_from_left_t[1], calib.right_from_left_t[2]);
   std::vector<std::array<Eigen::Matrix4d, 2>> out(model.views.size());
   for (size_t v = 0; v < model.views.size(); ++v) {
-    out[v][0] = left_from_left_rect * model.views[v].cam_from_object;
+    out[v][0] = left_from_left_rect * model.views[v].left_rect_from_object;
     out[v][1] = right_from_left * out[v][0];
   }
   return out;

@@ -35,7 +35,7 @@ json ViewToJson(const ModelingView& v) {
   return {{"name", v.name},
           {"left_image", v.left_image},
           {"right_image", v.right_image},
-          {"cam_from_object", RowMajor(v.cam_from_object.topRows<3>())},
+          {"cam_from_object", RowMajor(v.left_rect_from_object.topRows<3>())},
           {"num_observations", v.num_observations},
           {"mean_reprojection_error_px", v.mean_reprojection_error_px}};
 }

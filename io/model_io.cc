@@ -335,7 +335,7 @@ void DecodeViews(const Node& views, Model* out) {
     view.name = v["name"].String();
     view.left_image = v["left_image"].String(Model::kMaxPathBytes);
     view.right_image = v["right_image"].String(Model::kMaxPathBytes);
-    view.cam_from_object = v["cam_from_object"].Pose3x4();
+    view.left_rect_from_object = v["cam_from_object"].Pose3x4();
     view.num_observations = Int32(v["num_observations"]);
     view.mean_reprojection_error_px = v["mean_reprojection_error_px"].Double();
     out->views.push_back(std::move(view));

@@ -110,8 +110,8 @@ Model MakeModel(int num_points, bool float_descriptors, bool with_observations =
     view.name = "00001" + std::to_string(v) + ".png";
     view.left_image = "left/" + view.name;
     view.right_image = "right/" + view.name;
-    view.cam_from_object.topLeftCorner<3, 3>() = RandomRotation(&rng, 1.0);
-    view.cam_from_object.topRightCorner<3, 1>() = Eigen::Vector3d(0.01 * v, -0.02, 0.6);
+    view.left_rect_from_object.topLeftCorner<3, 3>() = RandomRotation(&rng, 1.0);
+    view.left_rect_from_object.topRightCorner<3, 1>() = Eigen::Vector3d(0.01 * v, -0.02, 0.6);
     view.num_observations = 10 + v;
     view.mean_reprojection_error_px = 0.25 * (v + 1);
     m.views.push_back(view);
@@ -188,7 +188,7 @@ void ExpectModelsEqual(const Model& a, const Model& b) {
     EXPECT_EQ(a.views[i].name, b.views[i].name);
     EXPECT_EQ(a.views[i].left_image, b.views[i].left_image);
     EXPECT_EQ(a.views[i].right_image, b.views[i].right_image);
-    EXPECT_EQ(a.views[i].cam_from_object, b.views[i].cam_from_object);
+    EXPECT_EQ(a.views[i].left_rect_from_object, b.views[i].left_rect_from_object);
     EXPECT_EQ(a.views[i].num_observations, b.views[i].num_observations);
     EXPECT_EQ(a.views[i].mean_reprojection_error_px, b.views[i].mean_reprojection_error_px);
   }
@@ -317,7 +317,7 @@ Model Version1FixtureModel(int descriptor_cols = 4) {
   v.name = "000001.png";
   v.left_image = "left/000001.png";
   v.right_image = "right/000001.png";
-  v.cam_from_object(2, 3) = 0.5;
+  v.left_rect_from_object(2, 3) = 0.5;
   v.num_observations = 2;
   v.mean_reprojection_error_px = 0.25;
   m.views = {v};
@@ -994,9 +994,9 @@ TEST(ModelExport, ColmapReprojectsIntoTheOriginalImages) {
     view.name = "00000" + std::to_string(v) + ".png";
     view.left_image = "left/" + view.name;
     view.right_image = "right/" + view.name;
-    view.cam_from_object = Eigen::Matrix4d::Identity();
-    view.cam_from_object.topLeftCorner<3, 3>() = R1e * T_lo.topLeftCorner<3, 3>();
-    view.cam_from_object.topRightCorner<3, 1>() = R1e * T_lo.topRightCorner<3, 1>();
+    view.left_rect_from_object = Eigen::Matrix4d::Identity();
+    view.left_rect_from_object.topLeftCorner<3, 3>() = R1e * T_lo.topLeftCorner<3, 3>();
+    view.left_rect_from_object.topRightCorner<3, 1>() = R1e * T_lo.topRightCorner<3, 1>();
     m.views.push_back(view);
     for (int i = 0; i < num_points; ++i) {
       if ((i + v) % 5 == 0) continue;  // Not every point in every view.

@@ -66,7 +66,7 @@ struct BuildResult {
   Model model;
   BuildSummary summary;  // Per stage: frames, features, pairs, tracks, residuals, scale, times.
   // World = the first frame's rectified left camera; kept for tests and the studio.
-  std::vector<Rigid3> cam_from_world;
+  std::vector<Rigid3> left_rect_from_world;
   Rigid3 object_from_world = Rigid3::Identity();
   std::vector<int> frame_indices;  // Capture frame index of each model view.
   BuildQuality quality;            // Also in model.statistics["quality"].

@@ -72,8 +72,8 @@ TEST(BuildModelEuroc, ModelIsMetricAndCameraNearlyStatic) {
 
   // The vehicle stands on the ground: the camera moves about 2 mm over these frames.
   double max_motion = 0;
-  const Eigen::Vector3d c0 = r.cam_from_world[0].inverse().translation();
-  for (const auto& T : r.cam_from_world)
+  const Eigen::Vector3d c0 = r.left_rect_from_world[0].inverse().translation();
+  for (const auto& T : r.left_rect_from_world)
     max_motion = std::max(max_motion, (T.inverse().translation() - c0).norm());
   std::printf("EuRoC: largest camera displacement from the first frame %.2f mm\n",
               1e3 * max_motion);

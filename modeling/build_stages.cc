@@ -356,7 +356,7 @@ LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pai
   BeginStage(progress, "tracks", 0);
   const int n = static_cast<int>(set.frames.size());
   LinkedFrames linked;
-  linked.cam_from_world.assign(set.frames.size(), Rigid3::Identity());
+  linked.left_rect_from_world.assign(set.frames.size(), Rigid3::Identity());
   linked.registered.assign(set.frames.size(), 0);
   linked.registered[0] = 1;
   // Each frame's initial pose chained from the nearest verified earlier frame.
@@ -365,8 +365,8 @@ LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pai
          ++back) {
       for (const auto& p : pairs) {
         if (p.j == j && p.i == j - back && linked.registered[static_cast<size_t>(p.i)]) {
-          linked.cam_from_world[static_cast<size_t>(j)] =
-              p.j_from_i * linked.cam_from_world[static_cast<size_t>(p.i)];
+          linked.left_rect_from_world[static_cast<size_t>(j)] =
+              p.j_from_i * linked.left_rect_from_world[static_cast<size_t>(p.i)];
           linked.registered[static_cast<size_t>(j)] = 1;
           break;
         }
@@ -428,7 +428,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
   problem.cx = set.rect.cx;
   problem.cy = set.rect.cy;
   problem.baseline_m = set.rect.baseline_m;
-  problem.cam_from_world = linked->cam_from_world;
+  problem.left_rect_from_world = linked->left_rect_from_world;
   std::vector<std::vector<std::pair<int, Eigen::Vector3d>>> stereo_points(frames.size());
   // Keypoints found at a coarser scale are localised less precisely: their observations are
   // weighted by the finest keypoint size of the capture over their own.
@@ -442,7 +442,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
     for (const auto& [f, k] : tracks[t].observations) {
       const StereoFeatures& s = frames[static_cast<size_t>(f)].stereo;
       const size_t ks = static_cast<size_t>(k);
-      sum += linked->cam_from_world[static_cast<size_t>(f)].inverse() * s.point_in_cam[ks];
+      sum += linked->left_rect_from_world[static_cast<size_t>(f)].inverse() * s.point_in_cam[ks];
       const double sigma = std::max(1.0, s.size[ks] / size_ref);
       problem.observations.push_back(
           {f, static_cast<int>(t), 0, s.left_px[ks].x, s.left_px[ks].y, sigma});
@@ -460,11 +460,11 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
     for (const auto& p : problem.point_in_world) centroid += p;
     centroid /= static_cast<double>(problem.point_in_world.size());
     double mean_dist = 0;
-    for (const auto& T : problem.cam_from_world)
+    for (const auto& T : problem.left_rect_from_world)
       mean_dist += (T.inverse().translation() - centroid).norm();
-    normalisation = 1.0 / (mean_dist / static_cast<double>(problem.cam_from_world.size()));
+    normalisation = 1.0 / (mean_dist / static_cast<double>(problem.left_rect_from_world.size()));
     for (auto& p : problem.point_in_world) p *= normalisation;
-    for (auto& T : problem.cam_from_world) T.translation() *= normalisation;
+    for (auto& T : problem.left_rect_from_world) T.translation() *= normalisation;
   }
   AdjustmentSummary a;
   a.backend = options.backend;
@@ -480,7 +480,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
   out.fit = FitScaleToStereo(problem, stereo_points);
   if (left_only) {
     for (auto& p : problem.point_in_world) p *= out.fit.scale;
-    for (auto& T : problem.cam_from_world) T.translation() *= out.fit.scale;
+    for (auto& T : problem.left_rect_from_world) T.translation() *= out.fit.scale;
   }
   ScaleSummary sc;
   sc.stereo_rig = !left_only;
@@ -495,7 +495,7 @@ AdjustedPoints AdjustAndScale(const Capture& capture, const FrameSet& set, Linke
   for (const auto& o : problem.observations) {
     if (!o.active) continue;
     const size_t p = static_cast<size_t>(o.point);
-    out.point_error_px[p] += problem.Error(o);
+    out.point_error_px[p] += problem.ReprojectionError(o);
     ++nobs[p];
     auto& pf = out.point_frames[p];
     if (std::find(pf.begin(), pf.end(), o.frame) == pf.end()) pf.push_back(o.frame);
@@ -528,7 +528,7 @@ SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked
     xyz.push_back(adjusted.problem.point_in_world[static_cast<size_t>(t)]);
   std::vector<Rigid3> cams;
   for (size_t f = 0; f < set.frames.size(); ++f) {
-    if (linked.registered[f]) cams.push_back(adjusted.problem.cam_from_world[f]);
+    if (linked.registered[f]) cams.push_back(adjusted.problem.left_rect_from_world[f]);
   }
   const SegmentationResult seg =
       SegmentObject(xyz, cams, options.segment, scene != "moving-object");
@@ -577,11 +577,11 @@ void AssembleModel(const Capture& capture, const FrameSet& set, const LinkedFram
     v.name = frames[f].name;
     v.left_image = capture.LeftImageName(index);
     v.right_image = capture.RightImageName(index);
-    v.cam_from_object = (problem.cam_from_world[f] * world_from_object).matrix();
+    v.left_rect_from_object = (problem.left_rect_from_world[f] * world_from_object).matrix();
     view_of_frame[f] = static_cast<int>(model.views.size());
     model.views.push_back(v);
     result->frame_indices.push_back(set.indices[f]);
-    result->cam_from_world.push_back(problem.cam_from_world[f]);
+    result->left_rect_from_world.push_back(problem.left_rect_from_world[f]);
   }
   result->object_from_world = seg.object_from_world;
   std::vector<std::vector<int>> obs_of_point(tracks.size());
@@ -630,7 +630,7 @@ void AssembleModel(const Capture& capture, const FrameSet& set, const LinkedFram
       const auto& o = problem.observations[static_cast<size_t>(k)];
       if (!o.active) continue;
       const int view = view_of_frame[static_cast<size_t>(o.frame)];
-      view_err_sum[static_cast<size_t>(view)] += problem.Error(o);
+      view_err_sum[static_cast<size_t>(view)] += problem.ReprojectionError(o);
       ++view_err_n[static_cast<size_t>(view)];
       if (options.keep_observations) {
         model.observations.push_back({id, static_cast<uint32_t>(view),

@@ -185,8 +185,8 @@ std::vector<PairMatches> MatchFrames(const FrameSet& set, const TrackOptions& op
                                      Progress* progress, MatchingSummary* summary);
 
 struct LinkedFrames {
-  std::vector<Rigid3> cam_from_world;  // Initial poses, chained from the sequential pairs.
-  std::vector<char> registered;        // Linked to the first frame (the adjustment may unset).
+  std::vector<Rigid3> left_rect_from_world;  // Initial poses, chained from the sequential pairs.
+  std::vector<char> registered;  // Linked to the first frame (the adjustment may unset).
   std::vector<Track> tracks;
 };
 LinkedFrames LinkTracks(const FrameSet& set, const std::vector<PairMatches>& pairs,
@@ -210,7 +210,7 @@ SegmentationResult SegmentPoints(const FrameSet& set, const LinkedFrames& linked
                                  const std::string& scene, Progress* progress,
                                  SegmentationSummary* summary);
 
-// Fills result->model (all but the quality report), result->cam_from_world, frame_indices and
+// Fills result->model (all but the quality report), result->left_rect_from_world, frame_indices and
 // object_from_world.
 void AssembleModel(const Capture& capture, const FrameSet& set, const LinkedFrames& linked,
                    const AdjustedPoints& adjusted, const SegmentationResult& segmentation,

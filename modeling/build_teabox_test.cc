@@ -57,7 +57,7 @@ TEST(BuildTeaBox, ModelOfTheBoxAloneFromEverySecondFrameIsFoundInEveryFrameAtIts
   EXPECT_NEAR(extent.z(), 0.080, 0.009) << "height";
 
   std::map<std::string, Eigen::Matrix4d> own;
-  for (const ModelingView& v : r.model.views) own[v.name] = v.cam_from_object;
+  for (const ModelingView& v : r.model.views) own[v.name] = v.left_rect_from_object;
   Detector detector({r.model}, capture->calibration());
   int found = 0;
   std::vector<double> dt_mm, dr_deg;

@@ -26,7 +26,7 @@ TEST(BuildModel, StereoOrbitIsMetricAndAccurate) {
   const RenderedCapture& f = Orbit();
   const BuildResult r = BuildModel(*f.capture, BuildOptions(), nullptr);
   std::printf("%s\n", r.summary.ToJson().dump().c_str());
-  EXPECT_EQ(r.cam_from_world.size(), 48u) << "every frame registered";
+  EXPECT_EQ(r.left_rect_from_world.size(), 48u) << "every frame registered";
   const BuildAccuracy a = MeasureBuild(f, r, "stereo bundle adjustment");
   EXPECT_LT(a.trajectory_rms_m, 0.002);
   EXPECT_LT(a.scale_error, 0.003);
@@ -76,7 +76,7 @@ TEST(BuildModel, TurntableCaptureModelsTheObjectNotTheRoom) {
                               std::to_string(c.width) + "x" + std::to_string(c.height);
     EXPECT_EQ(r.summary.scene.scene, "moving-object") << label;
     EXPECT_GT(r.summary.scene.static_fraction, 0.2) << label;
-    EXPECT_EQ(r.cam_from_world.size(), 48u) << label;
+    EXPECT_EQ(r.left_rect_from_world.size(), 48u) << label;
     const BuildAccuracy a = MeasureBuild(*f, r, label);
     // Measured: 3.3 / 5.6 mm, 0.21 / 0.17 %, median 0.58 / 1.13 mm, 2 / 8 % of the points more
     // than 3 mm off (room points would lie decimetres off the box's surface).

@@ -93,9 +93,9 @@ void BundleOptions::Register(OptionRegistry* r) {
   r->Add("ba.num_threads", &num_threads, "Solver threads (0 = all cores)").Range(0, 256);
 }
 
-double BundleProblem::Error(const Observation& o) const {
-  const Eigen::Vector3d p =
-      cam_from_world[static_cast<size_t>(o.frame)] * point_in_world[static_cast<size_t>(o.point)];
+double BundleProblem::ReprojectionError(const Observation& o) const {
+  const Eigen::Vector3d p = left_rect_from_world[static_cast<size_t>(o.frame)] *
+                            point_in_world[static_cast<size_t>(o.point)];
   const double shift = o.camera == 1 ? baseline_m : 0.0;
   if (p.z() <= 1e-9) return 1e6;
   const double u = f * (p.x() - shift) / p.z() + cx, v = f * p.y() / p.z() + cy;
@@ -107,7 +107,7 @@ double BundleProblem::RmsError() const {
   size_t n = 0;
   for (const auto& o : observations) {
     if (!o.active) continue;
-    const double e = Error(o);
+    const double e = ReprojectionError(o);
     sum += e * e;
     ++n;
   }
@@ -122,14 +122,15 @@ std::vector<Eigen::Matrix3d> PointCovariances(const BundleProblem& problem) {
   size_t num_active = 0;
   for (const auto& o : problem.observations) {
     if (!o.active) continue;
-    const Rigid3& cam_from_world = problem.cam_from_world[static_cast<size_t>(o.frame)];
-    const Eigen::Vector3d p = cam_from_world * problem.point_in_world[static_cast<size_t>(o.point)];
+    const Rigid3& left_rect_from_world = problem.left_rect_from_world[static_cast<size_t>(o.frame)];
+    const Eigen::Vector3d p =
+        left_rect_from_world * problem.point_in_world[static_cast<size_t>(o.point)];
     if (p.z() <= 1e-9) continue;
     const double x = p.x() - (o.camera == 1 ? problem.baseline_m : 0.0), z = p.z();
     Eigen::Matrix<double, 2, 3> d_pixel_d_cam;
     d_pixel_d_cam << problem.f / z, 0, -problem.f * x / (z * z), 0, problem.f / z,
         -problem.f * p.y() / (z * z);
-    const Eigen::Matrix<double, 2, 3> J = d_pixel_d_cam * cam_from_world.linear();
+    const Eigen::Matrix<double, 2, 3> J = d_pixel_d_cam * left_rect_from_world.linear();
     information[static_cast<size_t>(o.point)] += J.transpose() * J / (o.sigma * o.sigma);
     ++count[static_cast<size_t>(o.point)];
     const double w = problem.WeightedError(o);
@@ -163,7 +164,7 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
   }
   report.rms_before_px = problem->RmsError();
   std::vector<std::vector<double>> poses;
-  for (const auto& T : problem->cam_from_world) poses.push_back(PackPose(T));
+  for (const auto& T : problem->left_rect_from_world) poses.push_back(PackPose(T));
 
   for (int pass = 0; pass < 2; ++pass) {
     ceres::Problem::Options problem_options;
@@ -208,7 +209,7 @@ BundleReport AdjustBundle(BundleProblem* problem, const BundleOptions& options,
     report.iterations += static_cast<int>(summary.iterations.size());
     report.termination = ceres::TerminationTypeToString(summary.termination_type);
     for (size_t k = 0; k < poses.size(); ++k)
-      problem->cam_from_world[k] = UnpackPose(poses[k].data());
+      problem->left_rect_from_world[k] = UnpackPose(poses[k].data());
     if (pass == 0) {
       for (auto& o : problem->observations) {
         if (o.active && problem->WeightedError(o) > options.max_reproj_px) {

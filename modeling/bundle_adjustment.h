@@ -1,6 +1,6 @@
 // Bundle adjustment with Ceres, and the paper's stereo scale fit (§3.2).
 //
-// Cameras are the rectified left cameras of the frames (`cam_from_world`); points are track
+// Cameras are the rectified left cameras of the frames (`left_rect_from_world`); points are track
 // positions in the world frame (the first frame's rectified left camera). Observations are
 // rectified pixels in the left image, or in the right image (camera = 1), which is the left
 // camera translated by the baseline: the calibrated rig is fixed, so a stereo adjustment is metric
@@ -39,7 +39,7 @@ struct BundleOptions {
 
 struct BundleProblem {
   double f = 0, cx = 0, cy = 0, baseline_m = 0;  // Rectified rig.
-  std::vector<Rigid3> cam_from_world;            // Per frame.
+  std::vector<Rigid3> left_rect_from_world;      // Per frame.
   std::vector<Eigen::Vector3d> point_in_world;   // Per point.
   struct Observation {
     int frame = 0;
@@ -52,9 +52,9 @@ struct BundleProblem {
   std::vector<Observation> observations;
 
   // Reprojection error of one observation, px.
-  double Error(const Observation& o) const;
+  double ReprojectionError(const Observation& o) const;
   // The same divided by the observation's sigma (what the adjustment minimises).
-  double WeightedError(const Observation& o) const { return Error(o) / o.sigma; }
+  double WeightedError(const Observation& o) const { return ReprojectionError(o) / o.sigma; }
   // RMS over active observations, px.
   double RmsError() const;
 };

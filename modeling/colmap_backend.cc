@@ -58,7 +58,8 @@ BundleReport AdjustWithColmap(const Capture& capture, const RectifiedStereo& rec
   using namespace colmap_internal;  // NOLINT(build/namespaces): the backend's own pieces.
   std::string error;
   if (!options.Check(&error)) throw Error(error);
-  if (frame_indices.size() != frames.size() || problem->cam_from_world.size() != frames.size()) {
+  if (frame_indices.size() != frames.size() ||
+      problem->left_rect_from_world.size() != frames.size()) {
     throw Error("COLMAP backend: frames, frame indices and poses differ in number");
   }
   *report = nlohmann::json::object();

@@ -99,7 +99,7 @@ TEST(ColmapBackend, TriangulateWithRigMeetsTheCeresBounds) {
   const nlohmann::json& report = r.summary.adjustment.backend_report;
   const size_t n = f.renderer->size();
   EXPECT_EQ(report["frames_registered"].get<size_t>(), n);
-  EXPECT_EQ(r.cam_from_world.size(), n);
+  EXPECT_EQ(r.left_rect_from_world.size(), n);
   const BuildAccuracy a = MeasureBuild(f, r, "colmap triangulate + rig");
   ExpectCeresBounds(a);
   EXPECT_GT(r.model.num_points(), 200u);
@@ -150,7 +150,7 @@ TEST(ColmapBackend, MapperWithRigMeetsTheCeresBounds) {
   REQUIRE_COLMAP();
   const RenderedCapture& f = Orbit();
   const BuildResult r = BuildModel(*f.capture, ColmapBuild("mapper", true), nullptr);
-  EXPECT_EQ(r.cam_from_world.size(), f.renderer->size());
+  EXPECT_EQ(r.left_rect_from_world.size(), f.renderer->size());
   ExpectCeresBounds(MeasureBuild(f, r, "colmap mapper + rig"));
   const nlohmann::json& report = r.summary.adjustment.backend_report;
   EXPECT_NEAR(report["stereo_check_scale"].get<double>(), 1.0, 0.01);

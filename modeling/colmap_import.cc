@@ -20,7 +20,7 @@ bool TriangulateLeft(const BundleProblem& p, const std::vector<size_t>& obs, Eig
   for (size_t i = 0; i < obs.size(); ++i) {
     const auto& o = p.observations[obs[i]];
     const Eigen::Matrix<double, 3, 4> P =
-        p.cam_from_world[static_cast<size_t>(o.frame)].matrix().topRows<3>();
+        p.left_rect_from_world[static_cast<size_t>(o.frame)].matrix().topRows<3>();
     const double x = (o.x - p.cx) / p.f, y = (o.y - p.cy) / p.f;
     A.row(static_cast<Eigen::Index>(2 * i)) = x * P.row(2) - P.row(0);
     A.row(static_cast<Eigen::Index>(2 * i + 1)) = y * P.row(2) - P.row(1);
@@ -30,7 +30,7 @@ bool TriangulateLeft(const BundleProblem& p, const std::vector<size_t>& obs, Eig
   if (std::abs(X.w()) < 1e-12) return false;
   *out = X.head<3>() / X.w();
   for (size_t i : obs) {
-    if ((p.cam_from_world[static_cast<size_t>(p.observations[i].frame)] * *out).z() <= 0)
+    if ((p.left_rect_from_world[static_cast<size_t>(p.observations[i].frame)] * *out).z() <= 0)
       return false;
   }
   return true;
@@ -52,7 +52,7 @@ Mapping ApplyReconstruction(const ColmapReconstruction& rec, const ImageLayout& 
                             const std::vector<char>& used, double scale,
                             const Rigid3& world_from_colmap, BundleProblem* problem) {
   Mapping m;
-  const size_t n = problem->cam_from_world.size();
+  const size_t n = problem->left_rect_from_world.size();
   std::vector<char> registered(n, 0);
   const Rigid3 colmap_from_world = world_from_colmap.inverse();
   for (size_t f = 0; f < n; ++f) {
@@ -64,7 +64,7 @@ Mapping ApplyReconstruction(const ColmapReconstruction& rec, const ImageLayout& 
     }
     Rigid3 cam_from_colmap = it->second.CamFromWorld();
     cam_from_colmap.translation() *= scale;
-    problem->cam_from_world[f] = cam_from_colmap * colmap_from_world;
+    problem->left_rect_from_world[f] = cam_from_colmap * colmap_from_world;
     registered[f] = 1;
     ++m.frames_registered;
   }
@@ -129,7 +129,7 @@ std::vector<std::vector<std::pair<int, Eigen::Vector3d>>> StereoPointsOfActive(
 int RemoveOutliers(BundleProblem* problem, double max_px) {
   int removed = 0;
   for (auto& o : problem->observations) {
-    if (o.active && problem->Error(o) > max_px) {
+    if (o.active && problem->ReprojectionError(o) > max_px) {
       o.active = false;
       ++removed;
     }
@@ -175,12 +175,13 @@ BundleReport ImportColmapModel(const std::vector<FrameFeatures>& frames,
   for (const auto& o : problem->observations) used[static_cast<size_t>(o.frame)] = 1;
   const Rigid3 initial_ref_pose = [&] {
     for (size_t f = 0; f < n; ++f)
-      if (used[f] && image_of_frame[f] >= 0) return problem->cam_from_world[f];
+      if (used[f] && image_of_frame[f] >= 0) return problem->left_rect_from_world[f];
     return Rigid3::Identity();
   }();
-  Rigid3 rect_from_left = Rigid3::Identity();
+  Rigid3 left_rect_from_left = Rigid3::Identity();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) rect_from_left.linear()(r, c) = rect.left_rect_from_left_R(r, c);
+    for (int c = 0; c < 3; ++c)
+      left_rect_from_left.linear()(r, c) = rect.left_rect_from_left_R(r, c);
   Mapping m;
   int used_frames = 0, ref = -1;
   std::vector<char> registered(n, 0);
@@ -191,16 +192,18 @@ BundleReport ImportColmapModel(const std::vector<FrameFeatures>& frames,
       m.unregistered.push_back(static_cast<int>(f));
       continue;
     }
-    problem->cam_from_world[f] =
-        rect_from_left * rec.images.at(static_cast<uint32_t>(image_of_frame[f])).CamFromWorld();
+    problem->left_rect_from_world[f] =
+        left_rect_from_left *
+        rec.images.at(static_cast<uint32_t>(image_of_frame[f])).CamFromWorld();
     if (ref < 0) ref = static_cast<int>(f);
     registered[f] = 1;
     ++m.frames_registered;
   }
   if (ref >= 0) {
-    const Rigid3 world_from_ref = problem->cam_from_world[static_cast<size_t>(ref)].inverse();
+    const Rigid3 world_from_ref = problem->left_rect_from_world[static_cast<size_t>(ref)].inverse();
     for (size_t f = 0; f < n; ++f)
-      if (registered[f]) problem->cam_from_world[f] = problem->cam_from_world[f] * world_from_ref;
+      if (registered[f])
+        problem->left_rect_from_world[f] = problem->left_rect_from_world[f] * world_from_ref;
   }
   // Our tracks, triangulated from the imported poses (COLMAP's scale).
   std::vector<std::vector<size_t>> left_obs(tracks.size());
@@ -228,8 +231,8 @@ BundleReport ImportColmapModel(const std::vector<FrameFeatures>& frames,
   const Rigid3 ref_from_world = initial_ref_pose;
   for (size_t f = 0; f < n; ++f) {
     if (!registered[f]) continue;
-    problem->cam_from_world[f].translation() *= fit.scale;
-    problem->cam_from_world[f] = problem->cam_from_world[f] * ref_from_world;
+    problem->left_rect_from_world[f].translation() *= fit.scale;
+    problem->left_rect_from_world[f] = problem->left_rect_from_world[f] * ref_from_world;
   }
   for (auto& p : problem->point_in_world) p = ref_from_world.inverse() * (fit.scale * p);
   // Removes gross outliers of the linear triangulation before our stereo adjustment.

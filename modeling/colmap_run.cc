@@ -185,7 +185,7 @@ ColmapOutcome RunMapperMode(const ColmapInputs& in, const BundleProblem& problem
   Rigid3 ref_from_colmap = final_rec.images.at(ref_image).CamFromWorld();
   ref_from_colmap.translation() *= out.scale;
   out.world_from_colmap =
-      problem.cam_from_world[static_cast<size_t>(ref)].inverse() * ref_from_colmap;
+      problem.left_rect_from_world[static_cast<size_t>(ref)].inverse() * ref_from_colmap;
   return out;
 }
 

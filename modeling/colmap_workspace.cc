@@ -186,7 +186,7 @@ void WriteWorkspaceInputs(const Capture& capture, const RectifiedStereo& rect,
   const Rigid3 right_from_left = RightFromLeft(rect.baseline_m);
   auto pose = [&](uint32_t id) {
     const auto [f, cam] = layout.frame_camera.at(id);
-    const Rigid3& left = problem.cam_from_world[static_cast<size_t>(f)];
+    const Rigid3& left = problem.left_rect_from_world[static_cast<size_t>(f)];
     return cam == 0 ? left : right_from_left * left;
   };
   ColmapDatabase db(ws.database().string());
@@ -222,7 +222,7 @@ void WriteInitialModel(const RectifiedStereo& rect, const ImageLayout& layout,
     im.camera_id = fc.second == 0 ? 1 : 2;
     im.name = fc.second == 0 ? layout.left_name[static_cast<size_t>(fc.first)]
                              : layout.right_name[static_cast<size_t>(fc.first)];
-    const Rigid3& left = problem.cam_from_world[static_cast<size_t>(fc.first)];
+    const Rigid3& left = problem.left_rect_from_world[static_cast<size_t>(fc.first)];
     im.SetCamFromWorld(fc.second == 0 ? left : right_from_left * left);
     m.images[id] = im;
   }
@@ -305,7 +305,9 @@ std::string ViewImageName(const Model& model, size_t v, int camera) {
 struct WorkspaceModel {
   ColmapReconstruction rec;
   std::vector<std::vector<Eigen::Vector2f>> keypoints;  // Per image id - 1.
-  std::vector<Rigid3> cam_from_object;                  // Per image id - 1.
+  // Per image id - 1: the image's rectified camera (left_rect or right_rect) from the object,
+  // COLMAP's cam_from_world with the object frame as its world.
+  std::vector<Rigid3> cam_from_object;
   ImagePairs pairs;
 };
 
@@ -331,7 +333,7 @@ WorkspaceModel MakeWorkspaceModel(const Model& model) {
   wm.cam_from_object.resize(2 * nv);
   const Rigid3 right_from_left = RightFromLeft(cam.baseline_m);
   for (size_t v = 0; v < nv; ++v) {
-    wm.cam_from_object[2 * v] = Rigid3(model.views[v].cam_from_object);
+    wm.cam_from_object[2 * v] = Rigid3(model.views[v].left_rect_from_object);
     wm.cam_from_object[2 * v + 1] = right_from_left * wm.cam_from_object[2 * v];
   }
   ColmapReconstruction& rec = wm.rec;

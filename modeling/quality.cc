@@ -57,8 +57,9 @@ BuildQuality AssessModel(const Model& model, double reprojection_rms_px,
   std::vector<int> cell_of_view;
   std::vector<double> azimuths;
   for (const ModelingView& v : model.views) {
-    const Eigen::Matrix3d R = v.cam_from_object.topLeftCorner<3, 3>();
-    const Eigen::Vector3d cam_centre = -R.transpose() * v.cam_from_object.topRightCorner<3, 1>();
+    const Eigen::Matrix3d R = v.left_rect_from_object.topLeftCorner<3, 3>();
+    const Eigen::Vector3d cam_centre =
+        -R.transpose() * v.left_rect_from_object.topRightCorner<3, 1>();
     Eigen::Vector3d d = cam_centre - centre;
     if (d.norm() < 1e-9) d = Eigen::Vector3d::UnitZ();
     d.normalize();

@@ -27,8 +27,8 @@ Model ViewsAround(int n, double span_deg, double elevation_deg) {
     Eigen::Matrix3d object_R_cam;
     object_R_cam << x, z.cross(x), z;
     ModelingView v;
-    v.cam_from_object.topLeftCorner<3, 3>() = object_R_cam.transpose();
-    v.cam_from_object.topRightCorner<3, 1>() = -object_R_cam.transpose() * centre;
+    v.left_rect_from_object.topLeftCorner<3, 3>() = object_R_cam.transpose();
+    v.left_rect_from_object.topRightCorner<3, 1>() = -object_R_cam.transpose() * centre;
     m.views.push_back(v);
     m.observations.push_back({0, static_cast<uint32_t>(k), 0, 0.f, 0.f});
     m.observations.push_back({static_cast<uint32_t>(k + 1), static_cast<uint32_t>(k), 0, 0.f, 0.f});

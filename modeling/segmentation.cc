@@ -291,16 +291,16 @@ void SegmentOptions::Register(OptionRegistry* r) {
 }
 
 SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
-                                 const std::vector<Rigid3>& cam_from_world, const SegmentOptions& o,
-                                 bool cameras_orbit) {
+                                 const std::vector<Rigid3>& left_rect_from_world,
+                                 const SegmentOptions& o, bool cameras_orbit) {
   SegmentationResult out;
   const size_t n = pts.size();
   out.keep.assign(n, 1);
-  if (n == 0 || cam_from_world.empty()) return out;
+  if (n == 0 || left_rect_from_world.empty()) return out;
 
   // Camera centres and viewing directions in the world frame.
   std::vector<Eigen::Vector3d> centres, axes;
-  for (const auto& T : cam_from_world) {
+  for (const auto& T : left_rect_from_world) {
     const Rigid3 world_from_cam = T.inverse();
     centres.push_back(world_from_cam.translation());
     axes.push_back(world_from_cam.linear().col(2));
@@ -337,7 +337,7 @@ SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& pts,
   double max_plane_tilt_deg = 25;
   if (!cameras_orbit) {
     Eigen::Vector3d image_down = Eigen::Vector3d::Zero();
-    for (const auto& T : cam_from_world) image_down += T.inverse().linear().col(1);
+    for (const auto& T : left_rect_from_world) image_down += T.inverse().linear().col(1);
     up = -image_down.normalized();
     out.up_source = "image up";
     max_plane_tilt_deg = 75;

@@ -63,13 +63,13 @@ struct SegmentationResult {
   std::string up_source;  // "support plane" or "camera orbit".
 };
 
-// `cam_from_world` are the modeling cameras (rectified left, OpenCV axes). `cameras_orbit` false
-// (views along a short arc, or an object turned before a still rig): "up" starts from the images'
-// mean up direction (an upright rig) instead of the orbit's axis, the support plane may be tilted
-// up to 75 deg from it with the cameras above it, and there is no orbit-axis distance test (the
-// plane and the largest cluster decide).
+// `left_rect_from_world` are the modeling cameras (rectified left, OpenCV axes). `cameras_orbit`
+// false (views along a short arc, or an object turned before a still rig): "up" starts from the
+// images' mean up direction (an upright rig) instead of the orbit's axis, the support plane may be
+// tilted up to 75 deg from it with the cameras above it, and there is no orbit-axis distance test
+// (the plane and the largest cluster decide).
 SegmentationResult SegmentObject(const std::vector<Eigen::Vector3d>& point_in_world,
-                                 const std::vector<Rigid3>& cam_from_world,
+                                 const std::vector<Rigid3>& left_rect_from_world,
                                  const SegmentOptions& options, bool cameras_orbit = true);
 
 // The extent of points in the object frame (the model's bounding box): their minimum and maximum,

@@ -25,7 +25,7 @@ Rigid3 LookAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& target) {
 struct BoxOnBoard {
   std::vector<Eigen::Vector3d> points;
   std::vector<char> on_box;
-  std::vector<Rigid3> cam_from_world;
+  std::vector<Rigid3> left_rect_from_world;
 };
 
 // A 160 x 68 x 80 mm box (long side along world x) on a board (z = 0) of radius 0.15 m, the
@@ -56,14 +56,15 @@ BoxOnBoard MakeScene() {
     const Eigen::Vector3d centre(0.4 * std::cos(elevation) * std::cos(azimuth),
                                  0.4 * std::cos(elevation) * std::sin(azimuth),
                                  0.4 * std::sin(elevation));
-    s.cam_from_world.push_back(LookAt(centre, Eigen::Vector3d(0, 0, 0.04)));
+    s.left_rect_from_world.push_back(LookAt(centre, Eigen::Vector3d(0, 0, 0.04)));
   }
   return s;
 }
 
 TEST(Segmentation, AFewBoardPointsUnderAnObjectTurnedBeforeAStillRigAreItsSupport) {
   const BoxOnBoard s = MakeScene();
-  const SegmentationResult r = SegmentObject(s.points, s.cam_from_world, SegmentOptions(), false);
+  const SegmentationResult r =
+      SegmentObject(s.points, s.left_rect_from_world, SegmentOptions(), false);
   ASSERT_TRUE(r.plane_found) << r.up_source;
   EXPECT_EQ(r.up_source, "support plane");
   EXPECT_GE(r.plane_inliers, 45);

@@ -148,8 +148,8 @@ vtkSmartPointer<vtkPolyData> BuildCoverageViewMarkers(const Model& model,
   auto points = vtkSmartPointer<vtkPoints>::New();
   auto verts = vtkSmartPointer<vtkCellArray>::New();
   for (const ModelingView& v : model.views) {
-    const Eigen::Matrix3d R = v.cam_from_object.topLeftCorner<3, 3>();
-    const Eigen::Vector3d camera = -R.transpose() * v.cam_from_object.topRightCorner<3, 1>();
+    const Eigen::Matrix3d R = v.left_rect_from_object.topLeftCorner<3, 3>();
+    const Eigen::Vector3d camera = -R.transpose() * v.left_rect_from_object.topRightCorner<3, 1>();
     const Eigen::Vector3d d = camera - frame.centre;
     if (d.norm() < 1e-9) continue;
     const Eigen::Vector3d p = frame.centre + frame.radius * d.normalized();

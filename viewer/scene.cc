@@ -135,8 +135,9 @@ void ModelScene::SetModel(const Model& model) {
   renderer_->AddActor(points_actor_);
 
   camera_ = model.camera;
-  cam_from_object_.clear();
-  for (const ModelingView& v : model.views) cam_from_object_.push_back(v.cam_from_object);
+  left_rect_from_object_.clear();
+  for (const ModelingView& v : model.views)
+    left_rect_from_object_.push_back(v.left_rect_from_object);
   BuildFrustums();
 
   bbox_min_ = model.bbox_min_in_object;
@@ -286,7 +287,7 @@ void ModelScene::BuildFrustums() {
   if (cameras_actor_) renderer_->RemoveActor(cameras_actor_);
   cameras_actor_ = nullptr;
   num_frustums_ = 0;
-  if (cam_from_object_.empty() || camera_.f <= 0) return;
+  if (left_rect_from_object_.empty() || camera_.f <= 0) return;
   auto points = vtkSmartPointer<vtkPoints>::New();
   auto lines = vtkSmartPointer<vtkCellArray>::New();
   const double d = kFrustumDepthM;
@@ -294,9 +295,9 @@ void ModelScene::BuildFrustums() {
                                 {double(camera_.width), 0},
                                 {double(camera_.width), double(camera_.height)},
                                 {0, double(camera_.height)}};
-  for (const Eigen::Matrix4d& cam_from_object : cam_from_object_) {
-    const Eigen::Matrix3d R = cam_from_object.block<3, 3>(0, 0).transpose();
-    const Eigen::Vector3d centre = -R * cam_from_object.block<3, 1>(0, 3);
+  for (const Eigen::Matrix4d& left_rect_from_object : left_rect_from_object_) {
+    const Eigen::Matrix3d R = left_rect_from_object.block<3, 3>(0, 0).transpose();
+    const Eigen::Vector3d centre = -R * left_rect_from_object.block<3, 1>(0, 3);
     const vtkIdType apex = points->InsertNextPoint(centre.data());
     vtkIdType ids[4];
     for (int k = 0; k < 4; ++k) {

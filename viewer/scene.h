@@ -144,7 +144,7 @@ class ModelScene {
   std::vector<std::array<uint8_t, 3>> image_colors_;
   std::vector<uint32_t> observation_counts_;
   std::vector<float> point_sigma_m_;
-  std::vector<Eigen::Matrix4d> cam_from_object_;
+  std::vector<Eigen::Matrix4d> left_rect_from_object_;
   PinholeCamera camera_;
   Eigen::Vector3d bbox_min_ = Eigen::Vector3d::Zero(), bbox_max_ = Eigen::Vector3d::Zero();
   PointColoring coloring_ = PointColoring::kImage;

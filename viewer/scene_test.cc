@@ -69,7 +69,7 @@ Model SmallModel() {
   m.bbox_max_in_object = {0.08, 0.05, 0.07};
   m.camera = {640, 360, 400, 320, 180, 0.12};
   ModelingView v;
-  v.cam_from_object << 1, 0, 0, 0, 0, -1, 0, 0.02, 0, 0, -1, 0.5, 0, 0, 0, 1;
+  v.left_rect_from_object << 1, 0, 0, 0, 0, -1, 0, 0.02, 0, 0, -1, 0.5, 0, 0, 0, 1;
   m.views.push_back(v);
   return m;
 }
@@ -146,11 +146,11 @@ ModelingView ViewFrom(const Eigen::Vector3d& centre, double azimuth_deg, double 
   x.normalize();
   const Eigen::Vector3d y = z.cross(x);
   ModelingView v;
-  v.cam_from_object.setIdentity();
-  v.cam_from_object.block<1, 3>(0, 0) = x.transpose();
-  v.cam_from_object.block<1, 3>(1, 0) = y.transpose();
-  v.cam_from_object.block<1, 3>(2, 0) = z.transpose();
-  v.cam_from_object.block<3, 1>(0, 3) = -v.cam_from_object.block<3, 3>(0, 0) * camera;
+  v.left_rect_from_object.setIdentity();
+  v.left_rect_from_object.block<1, 3>(0, 0) = x.transpose();
+  v.left_rect_from_object.block<1, 3>(1, 0) = y.transpose();
+  v.left_rect_from_object.block<1, 3>(2, 0) = z.transpose();
+  v.left_rect_from_object.block<3, 1>(0, 3) = -v.left_rect_from_object.block<3, 3>(0, 0) * camera;
   return v;
 }
 
@@ -353,9 +353,9 @@ TEST(ModelScene, ResetFramesTheObjectWithAScaleBarInMillimetres) {
             .toRotationMatrix()
             .transpose();
     ModelingView v;
-    v.cam_from_object.setIdentity();
-    v.cam_from_object.topLeftCorner<3, 3>() = R;
-    v.cam_from_object.topRightCorner<3, 1>() = -R * eye;
+    v.left_rect_from_object.setIdentity();
+    v.left_rect_from_object.topLeftCorner<3, 3>() = R;
+    v.left_rect_from_object.topRightCorner<3, 1>() = -R * eye;
     model.views.push_back(v);
   }
   ModelScene scene;

@@ -606,14 +606,17 @@ PYBIND11_MODULE(_aerograsp, m) {
               d["name"] = v.name;
               d["left_image"] = v.left_image;
               d["right_image"] = v.right_image;
-              d["cam_from_object"] = v.cam_from_object;
+              d["left_rect_from_object"] = v.left_rect_from_object;
+              d["cam_from_object"] = v.left_rect_from_object;  // The older key, kept.
               d["num_observations"] = v.num_observations;
               d["mean_reprojection_error_px"] = v.mean_reprojection_error_px;
               views.append(d);
             }
             return views;
           },
-          "The modeling views as dicts (name, images, cam_from_object 4x4, ...).")
+          "The modeling views as dicts (name, images, left_rect_from_object 4x4: the rectified "
+          "left "
+          "camera's pose, also under its older key cam_from_object, ...).")
       .def_readonly("capture_path", &Model::capture_path, "The capture it was built from.")
       .def_readonly("tool_version", &Model::tool_version, "aerograsp version that built it.")
       .def_readonly("created_utc", &Model::created_utc, "Creation time, ISO 8601.")

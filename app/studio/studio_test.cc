@@ -787,10 +787,10 @@ Model TrueBoxWithQuality() {
     const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized(), y = z.cross(x);
     ModelingView v;
     v.name = "view" + std::to_string(k);
-    v.cam_from_object.block<1, 3>(0, 0) = x.transpose();
-    v.cam_from_object.block<1, 3>(1, 0) = y.transpose();
-    v.cam_from_object.block<1, 3>(2, 0) = z.transpose();
-    v.cam_from_object.block<3, 1>(0, 3) = -v.cam_from_object.block<3, 3>(0, 0) * camera;
+    v.left_rect_from_object.block<1, 3>(0, 0) = x.transpose();
+    v.left_rect_from_object.block<1, 3>(1, 0) = y.transpose();
+    v.left_rect_from_object.block<1, 3>(2, 0) = z.transpose();
+    v.left_rect_from_object.block<3, 1>(0, 3) = -v.left_rect_from_object.block<3, 3>(0, 0) * camera;
     m.views.push_back(v);
     for (uint32_t p = 0; p < 60; ++p)
       m.observations.push_back({(40 * k + p) % uint32_t(m.num_points()), uint32_t(k), 0, 1, 1});

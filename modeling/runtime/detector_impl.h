@@ -8,7 +8,7 @@
 // with the solvers in pose_solvers.h, the Hamming matcher in hamming.h and the moving window in
 // search_window.h.
 //
-// Frames: poses R, t are left_rect_from_object (cam_from_object of the rectified left camera),
+// Frames (docs/frames.md): poses R, t are left_rect_from_object (the rectified left camera),
 // except in the right-camera fallback, where they are right_rect_from_object until Conclude moves
 // them to the left camera. `pinhole` is the rectified rig seen from the left camera.
 #pragma once

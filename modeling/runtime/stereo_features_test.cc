@@ -21,11 +21,11 @@ namespace aerograsp {
 namespace {
 
 // Depth (rectified left camera) where the ray through left pixel `px` enters the box, or 0.
-double TrueDepth(const SynthObject& box, const Eigen::Matrix4d& object_from_rect,
+double TrueDepth(const SynthObject& box, const Eigen::Matrix4d& object_from_left_rect,
                  const RectifiedStereo& rect, const cv::Point2f& px) {
   const Eigen::Vector3d dir_in_rect((px.x - rect.cx) / rect.f, (px.y - rect.cy) / rect.f, 1.0);
-  const Eigen::Vector3d origin = object_from_rect.block<3, 1>(0, 3);
-  const Eigen::Vector3d dir = object_from_rect.block<3, 3>(0, 0) * dir_in_rect;
+  const Eigen::Vector3d origin = object_from_left_rect.block<3, 1>(0, 3);
+  const Eigen::Vector3d dir = object_from_left_rect.block<3, 3>(0, 0) * dir_in_rect;
   const Eigen::Vector3d lo = box.Centre() - 0.5 * box.size_m, hi = box.Centre() + 0.5 * box.size_m;
   double enter = 0, leave = 1e9;  // Slabs, in units of dir (= rectified depth).
   for (int a = 0; a < 3; ++a) {
@@ -52,9 +52,9 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
   so.absent_ratio = 0;
   const SynthRenderer renderer(so);
   const RectifiedStereo rect = RectifiedStereo::Compute(renderer.calibration());
-  cv::Matx44d left_from_rect_cv = rect.LeftFromLeftRect();
-  Eigen::Matrix4d left_from_rect;
-  cv::cv2eigen(cv::Mat(left_from_rect_cv), left_from_rect);
+  cv::Matx44d left_from_left_rect_cv = rect.LeftFromLeftRect();
+  Eigen::Matrix4d left_from_left_rect;
+  cv::cv2eigen(cv::Mat(left_from_left_rect_cv), left_from_left_rect);
   FeatureOptions fo;
   fo.type = "orb+orb";
   const FeatureExtractor extractor(fo);
@@ -97,8 +97,8 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
                 0);
     }
     // Geometry: pairs well inside the object's silhouette triangulate onto its surface.
-    const Eigen::Matrix4d object_from_rect =
-        renderer.frame(i).left_from_object.matrix().inverse() * left_from_rect;
+    const Eigen::Matrix4d object_from_left_rect =
+        renderer.frame(i).left_from_object.matrix().inverse() * left_from_left_rect;
     for (size_t q = 0; q < f.size_pairs(); ++q) {
       const cv::Point px(cvRound(f.left_px[q].x), cvRound(f.left_px[q].y));
       bool inside = true;
@@ -112,7 +112,8 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
       if (!inside) continue;
       auto surface = [&](const Eigen::Vector3d& point_in_cam) {
         const Eigen::Vector3d point_in_object =
-            object_from_rect.block<3, 3>(0, 0) * point_in_cam + object_from_rect.block<3, 1>(0, 3);
+            object_from_left_rect.block<3, 3>(0, 0) * point_in_cam +
+            object_from_left_rect.block<3, 1>(0, 3);
         return 1000 * DistanceToObjectSurface(renderer.object(), point_in_object);
       };
       surface_mm.push_back(surface(f.point_in_cam[q]));
@@ -122,7 +123,8 @@ TEST(StereoFeatures, PairsOnTheObjectLieOnItsSurface) {
       const double fb = rect.f * rect.baseline_m;
       for (const auto& [features, errors] : {std::make_pair(&refined, &refined_disparity_px),
                                              std::make_pair(&aligned, &aligned_disparity_px)}) {
-        const double z = TrueDepth(renderer.object(), object_from_rect, rect, features->left_px[q]);
+        const double z =
+            TrueDepth(renderer.object(), object_from_left_rect, rect, features->left_px[q]);
         if (z <= 0) continue;
         errors->push_back(features->left_px[q].x - features->right_px[q].x - fb / z);
       }

@@ -31,11 +31,11 @@ std::unique_ptr<RenderedCapture> RenderCapture(const SynthOptions& options,
 BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
                            const std::string& label) {
   const RectifiedStereo rect = RectifiedStereo::Compute(f.capture->calibration());
-  const Eigen::Isometry3d left_from_rect = ToIso(rect.LeftFromLeftRect());
+  const Eigen::Isometry3d left_from_left_rect = ToIso(rect.LeftFromLeftRect());
   BuildAccuracy a;
   std::vector<Eigen::Vector3d> ours, truth;
-  for (size_t k = 0; k < r.cam_from_world.size(); ++k) {
-    ours.push_back((left_from_rect * r.cam_from_world[k]).inverse().translation());
+  for (size_t k = 0; k < r.left_rect_from_world.size(); ++k) {
+    ours.push_back((left_from_left_rect * r.left_rect_from_world[k]).inverse().translation());
     truth.push_back(f.renderer->frame(static_cast<size_t>(r.frame_indices[k]))
                         .left_from_object.inverse()
                         .translation());
@@ -53,7 +53,7 @@ BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
   // The true object frame seen from our world, through the first view's true pose.
   const Eigen::Isometry3d gt_object_from_world =
       f.renderer->frame(static_cast<size_t>(r.frame_indices[0])).left_from_object.inverse() *
-      left_from_rect * r.cam_from_world[0];
+      left_from_left_rect * r.left_rect_from_world[0];
   const Eigen::Isometry3d world_from_object = r.object_from_world.inverse();
   std::vector<double> dist, sigma;
   int within2 = 0, within3 = 0;
@@ -92,7 +92,7 @@ BuildAccuracy MeasureBuild(const RenderedCapture& f, const BuildResult& r,
       label.c_str(), 1e3 * a.trajectory_rms_m, 100 * a.scale_error, 1e3 * a.median_surface_m,
       1e3 * a.max_surface_m, a.points_over_2mm, a.points_over_3mm, dist.size(),
       1e3 * a.median_sigma_m, 100 * a.points_within_2_sigma, 100 * a.points_within_3_sigma,
-      1e3 * a.frame_translation_m, a.frame_rotation_deg, r.cam_from_world.size());
+      1e3 * a.frame_translation_m, a.frame_rotation_deg, r.left_rect_from_world.size());
   return a;
 }
 

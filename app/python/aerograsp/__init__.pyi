@@ -115,7 +115,8 @@ class Model:
         """The options the model was built with (registry JSON)."""
     @property
     def views(self) -> list[dict[str, Any]]:
-        """The modeling views (name, images, cam_from_object 4x4, ...)."""
+        """The modeling views (name, images, left_rect_from_object 4x4: the rectified left
+        camera's pose, also under its older key cam_from_object, ...)."""
     @property
     def capture_path(self) -> str: ...
     @property

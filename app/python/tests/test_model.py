@@ -29,7 +29,9 @@ def test_model_arrays(model):
     assert model.quality == model.statistics["quality"]
     assert model.summary()["points"] == n
     assert model.calibration.baseline_m > 0
-    assert len(model.views) > 0 and model.views[0]["cam_from_object"].shape == (4, 4)
+    assert len(model.views) > 0 and model.views[0]["left_rect_from_object"].shape == (4, 4)
+    # The older key is kept as an alias.
+    assert (model.views[0]["cam_from_object"] == model.views[0]["left_rect_from_object"]).all()
 
 
 def test_grasps_and_round_trip(model, tmp_path):
