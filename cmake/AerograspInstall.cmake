@@ -29,18 +29,34 @@ install(TARGETS aerograsp_io aerograsp_features aerograsp_runtime
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
-install(FILES
-    io/calibration.h io/capture.h io/colmap_io.h io/error.h io/matrix.h io/model.h
-    io/model_export.h io/model_io.h io/options.h io/progress.h io/rectify.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/io COMPONENT runtime)
-install(FILES modeling/features/features.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/features COMPONENT runtime)
-install(FILES
-    modeling/runtime/annotate.h modeling/runtime/arm.h modeling/runtime/detection_json.h
-    modeling/runtime/detector.h modeling/runtime/detector_options.h
-    modeling/runtime/pose_filter.h modeling/runtime/ros_json.h
-    modeling/runtime/stereo_features.h modeling/runtime/stream_detector.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/modeling/runtime COMPONENT runtime)
+# The installed headers are derived, not listed: every header beside the sources of the three
+# runtime libraries (io/, modeling/features/, modeling/runtime/; not their subfolders), except
+# test headers (test_*.h, *_test.h), *_impl.h / *_internal.h, and headers whose opening comment
+# says they are internal ("Internal to aerograsp_io (not installed)", "internal to
+# aerograsp_runtime; not installed"). runtime_consumer_install_test compiles each installed header
+# alone against the install prefix, so a header that includes one left out fails there.
+function(_aerograsp_public_headers out dir)
+  file(GLOB headers RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${dir}/*.h)
+  set(public)
+  foreach(h ${headers})
+    get_filename_component(name ${h} NAME)
+    if(name MATCHES "^test_|_test\\.h$|_impl\\.h$|_internal\\.h$")
+      continue()
+    endif()
+    file(READ ${PROJECT_SOURCE_DIR}/${h} head LIMIT 400)
+    string(REGEX REPLACE "\n// *" " " head "${head}")
+    if(head MATCHES "[Ii]nternal to aerograsp_[a-z]+[;, (]+not installed")
+      continue()
+    endif()
+    list(APPEND public ${h})
+  endforeach()
+  set(${out} ${public} PARENT_SCOPE)
+endfunction()
+foreach(dir io modeling/features modeling/runtime)
+  _aerograsp_public_headers(headers ${dir})
+  install(FILES ${headers}
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/aerograsp/${dir} COMPONENT runtime)
+endforeach()
 
 install(EXPORT aerograspTargets
   NAMESPACE aerograsp::

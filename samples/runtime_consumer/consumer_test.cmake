@@ -14,6 +14,31 @@ run(${CMAKE_COMMAND} --install ${BINARY_DIR} --component runtime --prefix ${WORK
 if(EXISTS ${WORK_DIR}/prefix/include/aerograsp/modeling/synth)
   message(FATAL_ERROR "the runtime package must not hold the renderer")
 endif()
+# Each installed header compiles alone against the prefix (so none includes a header that was
+# not installed): one translation unit per header, built with the consumer's flags.
+file(GLOB_RECURSE installed RELATIVE ${WORK_DIR}/prefix/include/aerograsp
+  ${WORK_DIR}/prefix/include/aerograsp/*.h)
+list(LENGTH installed num_installed)
+if(num_installed LESS 20)
+  message(FATAL_ERROR "only ${num_installed} headers installed: ${installed}")
+endif()
+set(units)
+foreach(h ${installed})
+  string(MAKE_C_IDENTIFIER ${h} id)
+  file(WRITE ${WORK_DIR}/headers/${id}.cc "#include \"${h}\"\n")
+  list(APPEND units ${id}.cc)
+endforeach()
+file(WRITE ${WORK_DIR}/headers/CMakeLists.txt "cmake_minimum_required(VERSION 3.20)
+project(aerograsp_headers_alone CXX)
+set(CMAKE_CXX_STANDARD 17)
+find_package(aerograsp REQUIRED)
+add_library(headers_alone OBJECT ${units})
+target_link_libraries(headers_alone PRIVATE aerograsp::runtime)
+")
+run(${CMAKE_COMMAND} -S ${WORK_DIR}/headers -B ${WORK_DIR}/headers/build -G Ninja
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix)
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/headers/build)
+message(STATUS "${num_installed} installed headers compile alone")
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/samples/runtime_consumer -B ${WORK_DIR}/build -G Ninja
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix)
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build)
