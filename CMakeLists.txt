@@ -86,7 +86,8 @@ endif()
 add_compile_definitions(AEROGRASP_VERSION="${PROJECT_VERSION}")
 
 # Module order (what may link what): io <- modeling/features <- modeling/runtime <- modeling
-# <- modeling/synth (tests only) <- viewer <- app.  io and modeling never link Qt or VTK.
+# <- modeling/synth (the test renderer: the tests, and the CLI's `synth` and `bench render`; not
+# in the installed runtime) <- viewer <- app.  io and modeling never link Qt or VTK.
 add_subdirectory(io)
 add_subdirectory(modeling)
 if(AEROGRASP_BUILD_GUI)

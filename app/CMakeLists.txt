@@ -1,5 +1,6 @@
 # The command line program. Each subcommand is one cmd_<name>.cc.
-add_executable(aerograsp
+aerograsp_add_executable(NAME aerograsp
+  SRCS
   main.cc
   cli_options.cc
   terminal_progress.cc
@@ -19,10 +20,8 @@ add_executable(aerograsp
   bench_build.cc
   bench_render.cc
   cmd_grasp.cc
+  LINK aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_grasp aerograsp_synth CLI11::CLI11
 )
-target_link_libraries(aerograsp PRIVATE aerograsp_io aerograsp_runtime aerograsp_modeling aerograsp_grasp aerograsp_synth CLI11::CLI11)
-target_include_directories(aerograsp PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_options(aerograsp PRIVATE ${AEROGRASP_WARNINGS})
 install(TARGETS aerograsp RUNTIME DESTINATION bin)
 
 if(AEROGRASP_BUILD_GUI)

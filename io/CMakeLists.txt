@@ -63,11 +63,6 @@ if(AEROGRASP_WITH_ROS1)
   aerograsp_add_test(NAME io_ros1_bag_test SRCS ros1_bag_test.cc
     LINK aerograsp_io RosbagStorage::RosbagStorage)
   # Writes a capture as a ROS 1 bag, for tests/ros1_bag_cli_test.sh.
-  if(AEROGRASP_BUILD_TESTS)
-    add_executable(ros1_bag_from_capture testing/ros1_bag_from_capture.cc)
-    target_link_libraries(ros1_bag_from_capture PRIVATE aerograsp_io RosbagStorage::RosbagStorage)
-    target_compile_options(ros1_bag_from_capture PRIVATE ${AEROGRASP_WARNINGS})
-    set_target_properties(ros1_bag_from_capture PROPERTIES
-      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-  endif()
+  aerograsp_add_executable(NAME ros1_bag_from_capture TEST_TOOL
+    SRCS testing/ros1_bag_from_capture.cc LINK aerograsp_io RosbagStorage::RosbagStorage)
 endif()

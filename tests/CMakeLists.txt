@@ -9,8 +9,9 @@ aerograsp_add_script_test(NAME bad_input_cli_test SCRIPT tests/bad_input_cli_tes
 aerograsp_add_script_test(NAME ros2_bag_cli_test SCRIPT tests/ros2_bag_cli_test.sh COST 31)
 aerograsp_add_script_test(NAME live_cli_test SCRIPT tests/live_cli_test.sh COST 25)
 
-# The drone runtime as an installed package: install, build samples/runtime_consumer against it,
-# run it on a small rendered capture.
+# The drone runtime as an installed package: install, compile each installed header alone, build
+# samples/runtime_consumer against it, run it on a small rendered capture. A `cmake -P` driver,
+# not a script of the CLI, so it gets the helpers' test properties only.
 if(AEROGRASP_BUILD_TESTS)
   add_test(NAME runtime_consumer_install_test
     COMMAND ${CMAKE_COMMAND}
@@ -22,8 +23,6 @@ if(AEROGRASP_BUILD_TESTS)
   _aerograsp_test_properties(runtime_consumer_install_test 600 2 install)
 endif()
 if(AEROGRASP_WITH_ROS1 AND AEROGRASP_BUILD_TESTS)
-  add_test(NAME ros1_bag_cli_test
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros1_bag_cli_test.sh $<TARGET_FILE:aerograsp> $<TARGET_FILE:ros1_bag_from_capture>
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  _aerograsp_test_properties(ros1_bag_cli_test 900 40 "")
+  aerograsp_add_script_test(NAME ros1_bag_cli_test SCRIPT tests/ros1_bag_cli_test.sh
+    ARGS $<TARGET_FILE:ros1_bag_from_capture> TIMEOUT 900 COST 40)
 endif()

@@ -35,9 +35,7 @@ target_link_libraries(aerograsp_studio_lib PUBLIC
 target_compile_options(aerograsp_studio_lib PRIVATE ${AEROGRASP_WARNINGS})
 vtk_module_autoinit(TARGETS aerograsp_studio_lib MODULES ${VTK_LIBRARIES})
 
-add_executable(aerograsp-studio main.cc)
-target_link_libraries(aerograsp-studio PRIVATE aerograsp_studio_lib)
-target_compile_options(aerograsp-studio PRIVATE ${AEROGRASP_WARNINGS})
+aerograsp_add_executable(NAME aerograsp-studio SRCS main.cc LINK aerograsp_studio_lib)
 install(TARGETS aerograsp-studio RUNTIME DESTINATION bin)
 
 # Under Xvfb (scripts/test.sh); screenshots go to <build>/test-artifacts/.

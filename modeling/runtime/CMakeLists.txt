@@ -33,14 +33,10 @@ aerograsp_add_test(NAME runtime_detector_test
   LINK aerograsp_runtime aerograsp_synth
   TIMEOUT 300 COST 116)
 
-if(AEROGRASP_BUILD_TESTS)
-  # Test tool: writes the ground-truth model (install + consumer test, benchmarks).
-  add_executable(runtime_write_truth_model write_truth_model.cc test_model_fixture.cc)
-  target_link_libraries(runtime_write_truth_model PRIVATE aerograsp_runtime aerograsp_synth)
-  target_compile_options(runtime_write_truth_model PRIVATE ${AEROGRASP_WARNINGS})
-  set_target_properties(runtime_write_truth_model PROPERTIES
-    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-endif()
+# Test tool: writes the ground-truth model (install + consumer test, benchmarks).
+aerograsp_add_executable(NAME runtime_write_truth_model TEST_TOOL
+  SRCS write_truth_model.cc test_model_fixture.cc
+  LINK aerograsp_runtime aerograsp_synth)
 
 aerograsp_add_test(NAME runtime_pose_filter_test SRCS pose_filter_test.cc LINK aerograsp_runtime)
 aerograsp_add_test(NAME runtime_stream_detector_test
