@@ -228,7 +228,7 @@ BundleReport ImportColmapModel(const std::vector<FrameFeatures>& frames,
       FitScaleToStereo(*problem, StereoPointsOfActive(*problem, frames, tracks));
   if (fit.frame < 0)
     throw Error(options.import_path + ": no frame has enough stereo points to fit the scale");
-  const Rigid3 ref_from_world = initial_ref_pose;
+  const Rigid3& ref_from_world = initial_ref_pose;
   for (size_t f = 0; f < n; ++f) {
     if (!registered[f]) continue;
     problem->left_rect_from_world[f].translation() *= fit.scale;

@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
-  clang libclang-rt-14-dev clang-format
+  clang libclang-rt-14-dev clang-format clang-tidy
   libopencv-dev libopencv-contrib-dev
   libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev
   libvtk9-dev libvtk9-qt-dev qtbase5-dev libqt5opengl5-dev

@@ -187,8 +187,7 @@ std::vector<std::string> TextureFolders(const SynthOptions& options, bool label)
   std::vector<std::string> roots;
   if (const char* env = std::getenv("AEROGRASP_SOURCE_DIR")) roots.push_back(env);
   roots.push_back(".");
-  if (std::string(AEROGRASP_SYNTH_SOURCE_DIR).size() > 0)
-    roots.push_back(AEROGRASP_SYNTH_SOURCE_DIR);
+  if (!std::string(AEROGRASP_SYNTH_SOURCE_DIR).empty()) roots.push_back(AEROGRASP_SYNTH_SOURCE_DIR);
   std::vector<std::string> folders;
   for (const auto& r : roots) folders.push_back(r + "/samples/textures");
   if (label) {
