@@ -159,21 +159,15 @@ int BenchSiftDescriptor(const std::vector<cv::Size>& sizes,
   return 0;
 }
 
-int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
-  s.cli->Apply();
-  if (s.cli->wrote_config()) return 0;
-  std::string error;
-  if (!s.stereo.Check(&error)) throw UsageError(error);
-  const std::vector<cv::Size> sizes = ParseSizes(s.sizes);
-  const auto capture = Capture::Open(s.capture_path, s.capture);
-  const size_t n = s.frames > 0 ? std::min<size_t>(s.frames, capture->size()) : capture->size();
-  if (n == 0) throw Error("bench features: the capture " + s.capture_path + " has no frames");
-  const RectifiedStereo native = RectifiedStereo::Compute(capture->calibration());
+// Rectified grey pairs of the first `n` frames at each size (pairs[size index][frame]).
+using SizedPairs = std::vector<std::vector<std::pair<cv::Mat, cv::Mat>>>;
 
-  // Rectified grey pairs at each size, prepared once.
-  std::vector<std::vector<std::pair<cv::Mat, cv::Mat>>> pairs(sizes.size());
+// The first `n` frames, rectified at the native size, then resized to each of `sizes`.
+SizedPairs PreparePairs(const Capture& capture, const RectifiedStereo& native,
+                        const std::vector<cv::Size>& sizes, size_t n) {
+  SizedPairs pairs(sizes.size());
   for (size_t i = 0; i < n; ++i) {
-    const StereoFrame f = capture->Read(i);
+    const StereoFrame f = capture.Read(i);
     cv::Mat lg = f.left, rg = f.right, lr, rr;
     if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
     if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
@@ -186,36 +180,53 @@ int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
       pairs[k].emplace_back(l, r);
     }
   }
-  if (s.sift_descriptor) return BenchSiftDescriptor(sizes, pairs, context);
+  return pairs;
+}
 
+// Table 1's layout: detector columns, descriptor rows (label each), the own-detector extras,
+// and every feature type measured ("detector+descriptor").
+struct TableLayout {
+  std::vector<std::string> detectors;
+  std::vector<std::pair<std::string, std::string>> rows, extras;
+  std::vector<std::string> types;
+};
+
+// The layout; without SURF built (with a warning) its column and row are left out.
+TableLayout MakeLayout(CommandContext& context) {
   const auto has = [](const std::vector<std::string>& names, const std::string& name) {
     return std::find(names.begin(), names.end(), name) != names.end();
   };
-  std::vector<std::string> detectors = {"fast", "sift", "surf"};
-  std::vector<std::pair<std::string, std::string>> rows = {{"sift", "SIFT descriptor"},
-                                                           {"brief", "BRIEF descriptor"},
-                                                           {"orb", "rBRIEF descriptor"},
-                                                           {"surf", "SURF descriptor"},
-                                                           {"daisy", "DAISY descriptor"}};
+  TableLayout l;
+  l.detectors = {"fast", "sift", "surf"};
+  l.rows = {{"sift", "SIFT descriptor"},
+            {"brief", "BRIEF descriptor"},
+            {"orb", "rBRIEF descriptor"},
+            {"surf", "SURF descriptor"},
+            {"daisy", "DAISY descriptor"}};
   if (!has(DetectorNames(), "surf")) {
     context.Warn("SURF is not built (AEROGRASP_WITH_SURF=OFF): its column and row are left out");
-    detectors.pop_back();
-    rows.erase(rows.begin() + 3);
+    l.detectors.pop_back();
+    l.rows.erase(l.rows.begin() + 3);
   }
-  const std::vector<std::pair<std::string, std::string>> extras = {
-      {"akaze", "AKAZE (own detector)"},
-      {"brisk", "BRISK (own detector)"},
-      {"orb", "ORB (own detector)"}};
-
-  std::vector<std::string> types;
-  for (const auto& [desc, label] : rows) {
-    for (const std::string& det : detectors) types.push_back(det + "+" + desc);
+  l.extras = {{"akaze", "AKAZE (own detector)"},
+              {"brisk", "BRISK (own detector)"},
+              {"orb", "ORB (own detector)"}};
+  for (const auto& [desc, label] : l.rows) {
+    for (const std::string& det : l.detectors) l.types.push_back(det + "+" + desc);
   }
-  for (const auto& [name, label] : extras) types.push_back(name + "+" + name);
+  for (const auto& [name, label] : l.extras) l.types.push_back(name + "+" + name);
+  return l;
+}
 
-  Progress* progress = context.progress();
+// (type, size index) -> its mean timings and counts.
+using Cells = std::map<std::pair<std::string, int>, Cell>;
+
+// Every type at every size: one untimed pass, then the mean over the frames.
+Cells MeasureCells(const BenchFeaturesState& s, const std::vector<std::string>& types,
+                   const std::vector<cv::Size>& sizes, const RectifiedStereo& native,
+                   const SizedPairs& pairs, Progress* progress) {
   if (progress) progress->BeginStage("bench features", types.size() * sizes.size());
-  std::map<std::pair<std::string, int>, Cell> cells;  // (type, size index) -> cell.
+  Cells cells;
   size_t done = 0;
   for (const std::string& type : types) {
     FeatureOptions fo = s.features;
@@ -250,7 +261,16 @@ int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
     }
   }
 
-  // Markdown, laid out like the paper's Table 1.
+  return cells;
+}
+
+// The Markdown tables, laid out like the paper's Table 1, then the extras and the pairs kept.
+std::string MarkdownTables(const BenchFeaturesState& s, size_t n, const RectifiedStereo& native,
+                           const TableLayout& layout, const std::vector<cv::Size>& sizes,
+                           Cells& cells) {
+  const std::vector<std::string>& detectors = layout.detectors;
+  const auto& rows = layout.rows;
+  const auto& extras = layout.extras;
   std::ostringstream t;
   t << "\nFeature detection + description (both images) + stereo matching and filtering, mean of "
     << n << " frame(s) of " << s.capture_path << " (" << native.width << "x" << native.height
@@ -307,8 +327,12 @@ int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
   t << "\nMean stereo pairs kept per frame\n\n";
   header(t);
   body(t, false);
-  context.Print(t.str());
+  return t.str();
+}
 
+// The measurements as --csv lines and the JSON summary.
+void WriteCsvAndJson(const BenchFeaturesState& s, size_t n, const std::vector<std::string>& types,
+                     const std::vector<cv::Size>& sizes, Cells& cells, CommandContext& context) {
   std::ostringstream csv;
   csv << "detector,descriptor,width,height,frames,features_ms,matching_ms,total_ms,left_keypoints,"
          "pairs\n";
@@ -339,6 +363,27 @@ int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
     context.Print("wrote " + s.csv + "\n");
   }
   context.EmitJson(json);
+}
+
+// `bench features`: the capture's frames prepared at each size, every feature type measured,
+// then the tables, the CSV and the JSON.
+int RunBenchFeatures(BenchFeaturesState& s, CommandContext& context) {
+  s.cli->Apply();
+  if (s.cli->wrote_config()) return 0;
+  std::string error;
+  if (!s.stereo.Check(&error)) throw UsageError(error);
+  const std::vector<cv::Size> sizes = ParseSizes(s.sizes);
+  const auto capture = Capture::Open(s.capture_path, s.capture);
+  const size_t n = s.frames > 0 ? std::min<size_t>(s.frames, capture->size()) : capture->size();
+  if (n == 0) throw Error("bench features: the capture " + s.capture_path + " has no frames");
+  const RectifiedStereo native = RectifiedStereo::Compute(capture->calibration());
+  const SizedPairs pairs = PreparePairs(*capture, native, sizes, n);
+  if (s.sift_descriptor) return BenchSiftDescriptor(sizes, pairs, context);
+
+  const TableLayout layout = MakeLayout(context);
+  Cells cells = MeasureCells(s, layout.types, sizes, native, pairs, context.progress());
+  context.Print(MarkdownTables(s, n, native, layout, sizes, cells));
+  WriteCsvAndJson(s, n, layout.types, sizes, cells, context);
   return 0;
 }
 
