@@ -160,6 +160,155 @@ void LiveTable(const BenchDetectState& s, const std::vector<Model>& models,
   }
 }
 
+// The floor, ms per frame: the features of both full rectified images, as the pipeline extracts
+// them (the two at once, ExtractBoth; also its process CPU time) and one after the other.
+struct Floor {
+  double floor_ms = 0, serial_floor_ms = 0, floor_cpu_ms = 0;
+};
+
+// The floor over `repeats` passes of the frames, after one untimed extraction.
+Floor MeasureFloor(const FeatureExtractor& extractor, const RectifiedStereo& rect,
+                   const std::vector<StereoFrame>& frames, int repeats) {
+  Floor floor;
+  {
+    // One untimed extraction first: buffers, thread pool and caches warm, as in the rows below.
+    cv::Mat gray = frames[0].left, left_rect, right_rect;
+    if (gray.channels() == 3) cv::cvtColor(frames[0].left, gray, cv::COLOR_BGR2GRAY);
+    rect.Rectify(gray, gray, &left_rect, &right_rect);
+    std::vector<cv::KeyPoint> kp, kp_right;
+    cv::Mat desc, desc_right;
+    ExtractBoth(extractor, left_rect, cv::Rect(), right_rect, cv::Rect(), &kp, &desc, &kp_right,
+                &desc_right);
+  }
+  for (int r = 0; r < repeats; ++r) {
+    for (const StereoFrame& f : frames) {
+      cv::Mat lg, rg, lr, rr;
+      lg = f.left;
+      rg = f.right;
+      if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
+      if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
+      rect.Rectify(lg, rg, &lr, &rr);
+      std::vector<cv::KeyPoint> kp, kp_right;
+      cv::Mat desc, desc_right;
+      Stopwatch clock;
+      const double cpu_start = ProcessCpuMs();
+      ExtractBoth(extractor, lr, cv::Rect(), rr, cv::Rect(), &kp, &desc, &kp_right, &desc_right);
+      floor.floor_ms += clock.ElapsedMs();
+      floor.floor_cpu_ms += ProcessCpuMs() - cpu_start;
+      clock.Restart();
+      extractor.Extract(lr, cv::Rect(), &kp, &desc);
+      extractor.Extract(rr, cv::Rect(), &kp, &desc);
+      floor.serial_floor_ms += clock.ElapsedMs();
+    }
+  }
+  floor.floor_ms /= frames.size() * repeats;
+  floor.serial_floor_ms /= frames.size() * repeats;
+  floor.floor_cpu_ms /= frames.size() * repeats;
+  return floor;
+}
+
+// Adds one frame's stage times (summed over the models), found count and CPU time to `to`.
+void AddFrame(Row* to, const FrameDetections& fd, double cpu) {
+  to->cpu += cpu;
+  to->rectify += fd.rectify_ms;
+  to->total += fd.total_ms;
+  for (const Detection& d : fd.detections) {
+    to->features += d.time.features_ms;
+    to->stereo += d.time.stereo_ms;
+    to->matching += d.time.matching_ms;
+    to->pnp += d.time.pnp_ms;
+    to->found += d.found;
+  }
+  ++to->frames;
+}
+
+// The detector's rows, per frame: full frame, moving window, and (when there were any) the
+// frames the window tracked.
+std::vector<Row> MeasureRows(const BenchDetectState& s, const std::vector<Model>& models,
+                             const StereoCalibration& calibration, const RectifiedStereo& rect,
+                             const std::vector<StereoFrame>& frames, CommandContext& context) {
+  std::vector<Row> rows;
+  for (bool window : {false, true}) {
+    DetectorOptions o = s.detect.detector;
+    o.moving_window = window;
+    Detector detector(models, calibration, o, s.detect.stereo, s.detect.arm);
+    // With the window, also the frames that were searched in a window (the object tracked from
+    // the frame before): the steady state while the drone closes in.
+    Row row, tracked;
+    row.mode = window ? "moving window" : "full frame";
+    tracked.mode = "moving window, tracked frames only";
+    const int full_area = rect.width * rect.height;
+    for (int r = 0; r < s.repeats; ++r) {
+      detector.Reset();
+      for (const StereoFrame& f : frames) {
+        CheckCancelled(context.progress());
+        const double cpu_start = ProcessCpuMs();
+        const FrameDetections fd = detector.Process(f);
+        const double cpu = ProcessCpuMs() - cpu_start;
+        AddFrame(&row, fd, cpu);
+        bool windowed = window;
+        for (const Detection& d : fd.detections) windowed &= d.window.area() < full_area;
+        if (windowed) AddFrame(&tracked, fd, cpu);
+      }
+    }
+    for (Row* to : {&row, &tracked}) {
+      if (to->frames == 0) continue;
+      for (double* v : {&to->rectify, &to->features, &to->stereo, &to->matching, &to->pnp,
+                        &to->total, &to->cpu}) {
+        *v /= to->frames;
+      }
+    }
+    rows.push_back(row);
+    if (tracked.frames > 0) rows.push_back(tracked);
+  }
+  return rows;
+}
+
+// The Markdown table (floor rows, then the detector's) into `t`, the same numbers into `json`.
+void StageTable(const BenchDetectState& s, const FeatureOptions& fo, const RectifiedStereo& rect,
+                size_t num_frames, size_t num_models, const Floor& floor,
+                const std::vector<Row>& rows, std::ostringstream& t, nlohmann::json& json) {
+  const double floor_ms = floor.floor_ms, serial_floor_ms = floor.serial_floor_ms,
+               floor_cpu_ms = floor.floor_cpu_ms;
+  t << std::fixed << std::setprecision(1);
+  t << "\n"
+    << fo.type << ", " << rect.width << "x" << rect.height << ", " << num_frames << " frames x "
+    << s.repeats << ", " << num_models << " model(s), hypotheses "
+    << ChoiceName(s.detect.detector.hypotheses) << ", one-camera fallbacks: left "
+    << (s.detect.detector.left_only ? "on" : "off") << ", right "
+    << (s.detect.detector.right_only ? "on" : "off") << "\n\n";
+  t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
+       "fps | found | total / floor | CPU ms (all threads) |\n";
+  t << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  t << "| floor, one image after the other | | " << serial_floor_ms << " | | | | "
+    << serial_floor_ms << " | " << 1000.0 / serial_floor_ms << " | | " << std::setprecision(2)
+    << serial_floor_ms / floor_ms << std::setprecision(1) << " | |\n";
+  t << "| floor (features only, both full images at once) | | " << floor_ms << " | | | | "
+    << floor_ms << " | " << 1000.0 / floor_ms << " | | 1.0 | " << floor_cpu_ms << " |\n";
+  json = {{"feature_type", fo.type},        {"width", rect.width},
+          {"height", rect.height},          {"frames", num_frames},
+          {"floor_ms", floor_ms},           {"serial_floor_ms", serial_floor_ms},
+          {"rows", nlohmann::json::array()}};
+  for (const Row& r : rows) {
+    t << "| " << r.mode << " | " << r.rectify << " | " << r.features << " | " << r.stereo << " | "
+      << r.matching << " | " << r.pnp << " | " << r.total << " | " << 1000.0 / r.total << " | "
+      << r.found << "/" << r.frames * num_models << " | " << std::setprecision(2)
+      << r.total / floor_ms << std::setprecision(1) << " | " << r.cpu << " |\n";
+    json["rows"].push_back({{"mode", r.mode},
+                            {"rectify_ms", r.rectify},
+                            {"features_ms", r.features},
+                            {"stereo_ms", r.stereo},
+                            {"matching_ms", r.matching},
+                            {"pnp_ms", r.pnp},
+                            {"total_ms", r.total},
+                            {"fps", 1000.0 / r.total},
+                            {"cpu_ms", r.cpu},
+                            {"found", r.found}});
+  }
+}
+
+// `bench detect`: the frames read once, the floor, the detector's rows, the table (and with
+// --live the streaming table).
 int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   s.cli->Apply();
   if (s.cli->wrote_config()) return 0;
@@ -179,129 +328,14 @@ int RunBenchDetect(BenchDetectState& s, CommandContext& context) {
   if (s.detect.detector.max_features > 0) fo.max_features = s.detect.detector.max_features;
   const FeatureExtractor extractor(fo);
   const RectifiedStereo rect = RectifiedStereo::Compute(capture->calibration());
-  // Both as the pipeline extracts them (the two images at once, ExtractBoth) and one after the
-  // other on one core.
-  double floor_ms = 0, serial_floor_ms = 0, floor_cpu_ms = 0;
-  {
-    // One untimed extraction first: buffers, thread pool and caches warm, as in the rows below.
-    cv::Mat gray = frames[0].left, left_rect, right_rect;
-    if (gray.channels() == 3) cv::cvtColor(frames[0].left, gray, cv::COLOR_BGR2GRAY);
-    rect.Rectify(gray, gray, &left_rect, &right_rect);
-    std::vector<cv::KeyPoint> kp, kp_right;
-    cv::Mat desc, desc_right;
-    ExtractBoth(extractor, left_rect, cv::Rect(), right_rect, cv::Rect(), &kp, &desc, &kp_right,
-                &desc_right);
-  }
-  for (int r = 0; r < s.repeats; ++r) {
-    for (const StereoFrame& f : frames) {
-      cv::Mat lg, rg, lr, rr;
-      lg = f.left;
-      rg = f.right;
-      if (lg.channels() == 3) cv::cvtColor(f.left, lg, cv::COLOR_BGR2GRAY);
-      if (rg.channels() == 3) cv::cvtColor(f.right, rg, cv::COLOR_BGR2GRAY);
-      rect.Rectify(lg, rg, &lr, &rr);
-      std::vector<cv::KeyPoint> kp, kp_right;
-      cv::Mat desc, desc_right;
-      Stopwatch clock;
-      const double cpu_start = ProcessCpuMs();
-      ExtractBoth(extractor, lr, cv::Rect(), rr, cv::Rect(), &kp, &desc, &kp_right, &desc_right);
-      floor_ms += clock.ElapsedMs();
-      floor_cpu_ms += ProcessCpuMs() - cpu_start;
-      clock.Restart();
-      extractor.Extract(lr, cv::Rect(), &kp, &desc);
-      extractor.Extract(rr, cv::Rect(), &kp, &desc);
-      serial_floor_ms += clock.ElapsedMs();
-    }
-  }
-  floor_ms /= frames.size() * s.repeats;
-  serial_floor_ms /= frames.size() * s.repeats;
-  floor_cpu_ms /= frames.size() * s.repeats;
-
-  std::vector<Row> rows;
-  for (bool window : {false, true}) {
-    DetectorOptions o = s.detect.detector;
-    o.moving_window = window;
-    Detector detector(models, capture->calibration(), o, s.detect.stereo, s.detect.arm);
-    // With the window, also the frames that were searched in a window (the object tracked from
-    // the frame before): the steady state while the drone closes in.
-    Row row, tracked;
-    row.mode = window ? "moving window" : "full frame";
-    tracked.mode = "moving window, tracked frames only";
-    auto add = [](Row* to, const FrameDetections& fd, double cpu) {
-      to->cpu += cpu;
-      to->rectify += fd.rectify_ms;
-      to->total += fd.total_ms;
-      for (const Detection& d : fd.detections) {
-        to->features += d.time.features_ms;
-        to->stereo += d.time.stereo_ms;
-        to->matching += d.time.matching_ms;
-        to->pnp += d.time.pnp_ms;
-        to->found += d.found;
-      }
-      ++to->frames;
-    };
-    const int full_area = rect.width * rect.height;
-    for (int r = 0; r < s.repeats; ++r) {
-      detector.Reset();
-      for (const StereoFrame& f : frames) {
-        CheckCancelled(context.progress());
-        const double cpu_start = ProcessCpuMs();
-        const FrameDetections fd = detector.Process(f);
-        const double cpu = ProcessCpuMs() - cpu_start;
-        add(&row, fd, cpu);
-        bool windowed = window;
-        for (const Detection& d : fd.detections) windowed &= d.window.area() < full_area;
-        if (windowed) add(&tracked, fd, cpu);
-      }
-    }
-    for (Row* to : {&row, &tracked}) {
-      if (to->frames == 0) continue;
-      for (double* v : {&to->rectify, &to->features, &to->stereo, &to->matching, &to->pnp,
-                        &to->total, &to->cpu}) {
-        *v /= to->frames;
-      }
-    }
-    rows.push_back(row);
-    if (tracked.frames > 0) rows.push_back(tracked);
-  }
+  const Floor floor = MeasureFloor(extractor, rect, frames, s.repeats);
+  const std::vector<Row> rows =
+      MeasureRows(s, models, capture->calibration(), rect, frames, context);
 
   std::ostringstream t;
-  t << std::fixed << std::setprecision(1);
-  t << "\n"
-    << fo.type << ", " << rect.width << "x" << rect.height << ", " << frames.size() << " frames x "
-    << s.repeats << ", " << models.size() << " model(s), hypotheses "
-    << ChoiceName(s.detect.detector.hypotheses) << ", one-camera fallbacks: left "
-    << (s.detect.detector.left_only ? "on" : "off") << ", right "
-    << (s.detect.detector.right_only ? "on" : "off") << "\n\n";
-  t << "| mode | rectify ms | features ms | stereo filter ms | matching ms | PnP ms | total ms | "
-       "fps | found | total / floor | CPU ms (all threads) |\n";
-  t << "|---|---|---|---|---|---|---|---|---|---|---|\n";
-  t << "| floor, one image after the other | | " << serial_floor_ms << " | | | | "
-    << serial_floor_ms << " | " << 1000.0 / serial_floor_ms << " | | " << std::setprecision(2)
-    << serial_floor_ms / floor_ms << std::setprecision(1) << " | |\n";
-  t << "| floor (features only, both full images at once) | | " << floor_ms << " | | | | "
-    << floor_ms << " | " << 1000.0 / floor_ms << " | | 1.0 | " << floor_cpu_ms << " |\n";
-  nlohmann::json json = {{"feature_type", fo.type},        {"width", rect.width},
-                         {"height", rect.height},          {"frames", frames.size()},
-                         {"floor_ms", floor_ms},           {"serial_floor_ms", serial_floor_ms},
-                         {"rows", nlohmann::json::array()}};
-  for (const Row& r : rows) {
-    t << "| " << r.mode << " | " << r.rectify << " | " << r.features << " | " << r.stereo << " | "
-      << r.matching << " | " << r.pnp << " | " << r.total << " | " << 1000.0 / r.total << " | "
-      << r.found << "/" << r.frames * models.size() << " | " << std::setprecision(2)
-      << r.total / floor_ms << std::setprecision(1) << " | " << r.cpu << " |\n";
-    json["rows"].push_back({{"mode", r.mode},
-                            {"rectify_ms", r.rectify},
-                            {"features_ms", r.features},
-                            {"stereo_ms", r.stereo},
-                            {"matching_ms", r.matching},
-                            {"pnp_ms", r.pnp},
-                            {"total_ms", r.total},
-                            {"fps", 1000.0 / r.total},
-                            {"cpu_ms", r.cpu},
-                            {"found", r.found}});
-  }
-  if (s.live) LiveTable(s, models, capture->calibration(), frames, floor_ms, &t, &json);
+  nlohmann::json json;
+  StageTable(s, fo, rect, frames.size(), models.size(), floor, rows, t, json);
+  if (s.live) LiveTable(s, models, capture->calibration(), frames, floor.floor_ms, &t, &json);
   context.Print(t.str());
   context.EmitJson(json);
   return 0;
