@@ -106,19 +106,16 @@ void FramePlot::mousePressEvent(QMouseEvent* event) {
   if (frame >= 0 && on_select) on_select(frame);
 }
 
-void FramePlot::paintEvent(QPaintEvent*) {
-  QPainter p(this);
-  p.setRenderHint(QPainter::Antialiasing);
-  p.fillRect(rect(), QColor(30, 30, 36));
-  const QRectF area = PlotArea();
-  const QColor text(215, 215, 215), grid(70, 70, 78);
-  p.setPen(grid);
-  p.drawRect(area);
-  const QFontMetrics fm = p.fontMetrics();
+namespace {
 
-  // Axis labels: x below, y rotated along each side.
-  p.setPen(text);
-  p.drawText(QRectF(area.left(), height() - fm.height() - 2, area.width(), fm.height()),
+// The plot's colours: text and grid lines.
+const QColor kPlotText(215, 215, 215), kPlotGrid(70, 70, 78);
+
+// Axis labels: "frame" below, the y labels rotated along each side (the right one if given).
+void DrawAxisLabels(QPainter& p, const FramePlot& plot, const QRectF& area) {
+  const QFontMetrics fm = p.fontMetrics();
+  p.setPen(kPlotText);
+  p.drawText(QRectF(area.left(), plot.height() - fm.height() - 2, area.width(), fm.height()),
              Qt::AlignCenter, "frame");
   auto vertical_label = [&](const QString& label, double x, double angle) {
     p.save();
@@ -129,49 +126,66 @@ void FramePlot::paintEvent(QPaintEvent*) {
                fm.elidedText(label, Qt::ElideRight, static_cast<int>(area.height())));
     p.restore();
   };
-  vertical_label(left_label_, fm.height() / 2.0 + 2, -90);
-  if (!right_label_.isEmpty()) vertical_label(right_label_, width() - fm.height() / 2.0 - 2, 90);
-
-  const int n = num_frames();
-  if (n == 0) {
-    p.drawText(area, Qt::AlignCenter, "no run yet");
-    return;
+  vertical_label(plot.left_label(), fm.height() / 2.0 + 2, -90);
+  if (!plot.right_label().isEmpty()) {
+    vertical_label(plot.right_label(), plot.width() - fm.height() / 2.0 - 2, 90);
   }
-  // x ticks at frame indices.
+}
+
+// x ticks at frame indices, below the plot area.
+void DrawFrameTicks(QPainter& p, const FramePlot& plot, const QRectF& area, int n) {
+  const QFontMetrics fm = p.fontMetrics();
   for (double t : NiceTicks(0, n - 1, std::max(2, static_cast<int>(area.width() / 70)))) {
-    const double x = FrameX(static_cast<int>(std::lround(t)));
-    p.setPen(grid);
+    const double x = plot.FrameX(static_cast<int>(std::lround(t)));
+    p.setPen(kPlotGrid);
     p.drawLine(QPointF(x, area.bottom()), QPointF(x, area.bottom() + 4));
-    p.setPen(text);
+    p.setPen(kPlotText);
     p.drawText(QRectF(x - 30, area.bottom() + 5, 60, fm.height()), Qt::AlignHCenter,
                QString::number(static_cast<int>(std::lround(t))));
   }
-  // Each axis's range over its series.
+}
+
+// The two y axes (0 left, 1 right): each one's padded range over its series and its ticks; an
+// axis without finite values has lo > hi.
+struct ValueAxes {
   double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
-  for (const Series& s : series_) {
+  std::vector<double> ticks[2];
+  // The y pixel of value `v` on axis `a`.
+  double Y(const QRectF& area, int a, double v) const {
+    return area.bottom() - area.height() * (v - lo[a]) / (hi[a] - lo[a]);
+  }
+};
+
+// Each axis's range over its series, padded, with ticks for the area's height.
+ValueAxes AxesOf(const std::vector<FramePlot::Series>& series, const QRectF& area) {
+  ValueAxes axes;
+  for (const FramePlot::Series& s : series) {
     for (double v : s.values) {
       if (!std::isfinite(v)) continue;
-      lo[s.right_axis] = std::min(lo[s.right_axis], v);
-      hi[s.right_axis] = std::max(hi[s.right_axis], v);
+      axes.lo[s.right_axis] = std::min(axes.lo[s.right_axis], v);
+      axes.hi[s.right_axis] = std::max(axes.hi[s.right_axis], v);
     }
   }
-  std::vector<double> ticks[2];
   for (int a = 0; a < 2; ++a) {
-    if (lo[a] > hi[a]) continue;
-    const double pad = std::max(0.05 * (hi[a] - lo[a]), 0.5);
-    lo[a] -= pad;
-    hi[a] += pad;
-    ticks[a] = NiceTicks(lo[a], hi[a], std::max(2, static_cast<int>(area.height() / 35)));
+    if (axes.lo[a] > axes.hi[a]) continue;
+    const double pad = std::max(0.05 * (axes.hi[a] - axes.lo[a]), 0.5);
+    axes.lo[a] -= pad;
+    axes.hi[a] += pad;
+    axes.ticks[a] =
+        NiceTicks(axes.lo[a], axes.hi[a], std::max(2, static_cast<int>(area.height() / 35)));
   }
-  auto y_of = [&](int a, double v) {
-    return area.bottom() - area.height() * (v - lo[a]) / (hi[a] - lo[a]);
-  };
+  return axes;
+}
+
+// y grid lines across the area (solid left axis, dotted right), their values beside it.
+void DrawValueTicks(QPainter& p, const QRectF& area, const ValueAxes& axes) {
+  const QFontMetrics fm = p.fontMetrics();
   for (int a = 0; a < 2; ++a) {
-    for (double t : ticks[a]) {
-      const double y = y_of(a, t);
-      p.setPen(QPen(grid, 1, a == 0 ? Qt::SolidLine : Qt::DotLine));
+    for (double t : axes.ticks[a]) {
+      const double y = axes.Y(area, a, t);
+      p.setPen(QPen(kPlotGrid, 1, a == 0 ? Qt::SolidLine : Qt::DotLine));
       p.drawLine(QPointF(area.left(), y), QPointF(area.right(), y));
-      p.setPen(text);
+      p.setPen(kPlotText);
       const QString label = QString::number(t, 'g', 5);
       if (a == 0) {
         p.drawText(QRectF(fm.height() + 4, y - fm.height() / 2.0, area.left() - fm.height() - 8,
@@ -183,10 +197,13 @@ void FramePlot::paintEvent(QPaintEvent*) {
       }
     }
   }
-  // The series, with gaps where there is no value.
-  for (const Series& s : series_) {
+}
+
+// The series as dots joined by lines, with gaps where there is no value.
+void DrawSeries(QPainter& p, const FramePlot& plot, const QRectF& area, const ValueAxes& axes) {
+  for (const FramePlot::Series& s : plot.series()) {
     const int a = s.right_axis;
-    if (lo[a] > hi[a]) continue;
+    if (axes.lo[a] > axes.hi[a]) continue;
     p.setPen(QPen(s.color, 2));
     p.setBrush(s.color);
     QPointF last;
@@ -196,41 +213,72 @@ void FramePlot::paintEvent(QPaintEvent*) {
         have_last = false;
         continue;
       }
-      const QPointF q(FrameX(static_cast<int>(i)), y_of(a, s.values[i]));
+      const QPointF q(plot.FrameX(static_cast<int>(i)), axes.Y(area, a, s.values[i]));
       if (have_last) p.drawLine(last, q);
       p.drawEllipse(q, 2, 2);
       last = q;
       have_last = true;
     }
   }
-  // The selected frame: a line, and the values in the legend.
-  if (selected_ >= 0) {
-    const double x = std::round(FrameX(selected_));  // Whole pixels: a crisp line.
+}
+
+// The selected frame (if any) as a line, and the legend above the area: the frame and each
+// series' name with its value there.
+void DrawSelectionAndLegend(QPainter& p, const FramePlot& plot, const QRectF& area) {
+  const QFontMetrics fm = p.fontMetrics();
+  const int selected = plot.selected();
+  if (selected >= 0) {
+    const double x = std::round(plot.FrameX(selected));  // Whole pixels: a crisp line.
     p.setPen(QPen(QColor(255, 214, 64), 2));
     p.drawLine(QPointF(x, area.top()), QPointF(x, area.bottom()));
   }
   double x = area.left();
   const double legend_y = 4;
-  if (selected_ >= 0) {
+  if (selected >= 0) {
     p.setPen(QColor(255, 214, 64));
-    const QString label = QString("frame %1").arg(selected_);
+    const QString label = QString("frame %1").arg(selected);
     p.drawText(QPointF(x, legend_y + fm.ascent()), label);
     x += fm.horizontalAdvance(label) + 14;
   }
-  for (const Series& s : series_) {
+  for (const FramePlot::Series& s : plot.series()) {
     QString label = s.name;
-    if (selected_ >= 0) {
-      const double v = selected_ < static_cast<int>(s.values.size()) ? s.values[selected_] : kNaN;
+    if (selected >= 0) {
+      const double v = selected < static_cast<int>(s.values.size()) ? s.values[selected] : kNaN;
       label += std::isfinite(v) ? QString(" %1").arg(v, 0, 'f', std::abs(v) < 10 ? 2 : 1)
                                 : QString(" -");
     }
     p.setPen(QPen(s.color, 3));
     p.drawLine(QPointF(x, legend_y + fm.height() / 2.0),
                QPointF(x + 14, legend_y + fm.height() / 2.0));
-    p.setPen(text);
+    p.setPen(kPlotText);
     p.drawText(QPointF(x + 18, legend_y + fm.ascent()), label);
     x += 18 + fm.horizontalAdvance(label) + 14;
   }
+}
+
+}  // namespace
+
+// The background and frame, the axis labels, then (with data) the ticks, series, selection and
+// legend.
+void FramePlot::paintEvent(QPaintEvent*) {
+  QPainter p(this);
+  p.setRenderHint(QPainter::Antialiasing);
+  p.fillRect(rect(), QColor(30, 30, 36));
+  const QRectF area = PlotArea();
+  p.setPen(kPlotGrid);
+  p.drawRect(area);
+  DrawAxisLabels(p, *this, area);
+
+  const int n = num_frames();
+  if (n == 0) {
+    p.drawText(area, Qt::AlignCenter, "no run yet");
+    return;
+  }
+  DrawFrameTicks(p, *this, area, n);
+  const ValueAxes axes = AxesOf(series_, area);
+  DrawValueTicks(p, area, axes);
+  DrawSeries(p, *this, area, axes);
+  DrawSelectionAndLegend(p, *this, area);
 }
 
 struct VerifyPanel::Worker {
