@@ -415,6 +415,8 @@ std::string DetectionRepr(const Detection& d) {
 }  // namespace
 }  // namespace aerograsp
 
+// One binding after another (errors, calibration, grasps, models, captures, the detector, build):
+// the Python API's table of contents, longer than 120 lines on purpose; its helpers are above.
 PYBIND11_MODULE(_aerograsp, m) {
   using namespace aerograsp;
   m.doc() = "aerograsp: metric 3D feature models from stereo captures, and their detection.";

@@ -101,6 +101,8 @@ StudioWindow::~StudioWindow() {
   verify_panel_ = nullptr;
 }
 
+// The menus' actions, one entry after another in menu order (title, slot, shortcut, object name):
+// a declarative table, longer than 120 lines on purpose.
 void StudioWindow::BuildMenus() {
   QMenu* file = menuBar()->addMenu("&File");
   QAction* open_capture = file->addAction(
