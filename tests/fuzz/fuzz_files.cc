@@ -7,7 +7,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <stdexcept>
+
+#include "io/capture.h"
 
 namespace aerograsp::fuzz {
 namespace fs = std::filesystem;
@@ -56,6 +59,18 @@ std::vector<std::string> SplitFiles(const uint8_t* data, size_t size, size_t max
 void Refused(const Error& error) {
   static const bool verbose = std::getenv("AEROGRASP_FUZZ_VERBOSE") != nullptr;
   if (verbose) std::fprintf(stderr, "refused: %s\n", error.what());
+}
+
+void OpenCaptureFile(const std::string& name, const uint8_t* data, size_t size) {
+  const std::string path = ScratchDir() + "/" + name;
+  WriteFile(path, std::string(reinterpret_cast<const char*>(data), size));
+  try {
+    const std::unique_ptr<Capture> capture = Capture::Open(path);
+    for (size_t i = 0; i < capture->size() && i < 3; ++i) capture->Read(i);
+  } catch (const Error& e) {
+    Refused(e);
+  }
+  RemoveAll(path);
 }
 
 }  // namespace aerograsp::fuzz

@@ -23,5 +23,8 @@ std::vector<std::string> SplitFiles(const uint8_t* data, size_t size, size_t max
 // Called with each Error an input is refused with; prints it when AEROGRASP_FUZZ_VERBOSE is set
 // (to see what the seeds reach).
 void Refused(const Error& error);
+// Writes `data` to ScratchDir()/`name`, opens it as a capture (Capture::Open) and reads its first
+// three frames; an Error goes to Refused. The file is removed afterwards.
+void OpenCaptureFile(const std::string& name, const uint8_t* data, size_t size);
 
 }  // namespace aerograsp::fuzz
