@@ -6,6 +6,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <string_view>
 
 #include "io/error.h"
 
@@ -79,28 +81,32 @@ RecordFields ParseRecordHeader(const char* header, size_t length, const std::str
 // header fields inside the header. The library trusts these lengths and reads past its buffer.
 void CheckChunkRecords(const std::string& data, const RecordFields& fields,
                        const std::string& where) {
-  std::string plain;
-  if (fields.compression == "none") {
-    plain = data;
-  } else if (fields.compression == "lz4" || fields.compression == "bz2") {
-    plain.resize(fields.size);
+  // The decompressed bytes: a buffer of the size the header claims, not filled beforehand (a
+  // small file claiming a large chunk costs no memory until it decompresses to it).
+  std::unique_ptr<char[]> buffer;
+  const char* bytes = data.data();
+  size_t n = data.size();
+  if (fields.compression == "lz4" || fields.compression == "bz2") {
+    buffer.reset(new char[std::max<uint32_t>(1, fields.size)]);
     unsigned int out = fields.size;
     std::string in = data;  // The decompressors take non-const input.
     const bool ok =
         fields.compression == "lz4"
             ? roslz4_buffToBuffDecompress(in.data(), static_cast<unsigned int>(in.size()),
-                                          plain.data(), &out) == ROSLZ4_OK
-            : BZ2_bzBuffToBuffDecompress(plain.data(), &out, in.data(),
+                                          buffer.get(), &out) == ROSLZ4_OK
+            : BZ2_bzBuffToBuffDecompress(buffer.get(), &out, in.data(),
                                          static_cast<unsigned int>(in.size()), 0, 0) == BZ_OK;
     if (!ok) throw Error(where + ": its " + fields.compression + " data does not decompress");
-    plain.resize(out);
-  } else {
+    bytes = buffer.get();
+    n = out;
+  } else if (fields.compression != "none") {
     throw Error(where + ": unknown compression '" + fields.compression + "'");
   }
-  if (plain.size() != fields.size) {
-    throw Error(where + " holds " + std::to_string(plain.size()) + " bytes, its header says " +
+  if (n != fields.size) {
+    throw Error(where + " holds " + std::to_string(n) + " bytes, its header says " +
                 std::to_string(fields.size));
   }
+  const std::string_view plain(bytes, n);
   for (size_t pos = 0; pos < plain.size();) {
     const std::string record = where + ": the record at byte " + std::to_string(pos);
     uint32_t header_len = 0, data_len = 0;
