@@ -24,6 +24,13 @@ std::string TypeName(const OptionRegistry::Entry& e) {
   return "TEXT";
 }
 
+// A choice entry's help suffix: " (a|b|c)".
+std::string ChoiceList(const OptionRegistry::Entry& e) {
+  std::string all;
+  for (const auto& c : e.choices) all += (all.empty() ? "" : "|") + c;
+  return " (" + all + ")";
+}
+
 }  // namespace
 
 CliOptions::CliOptions(CLI::App* command, OptionRegistry* registry) : registry_(registry) {
@@ -36,11 +43,7 @@ CliOptions::CliOptions(CLI::App* command, OptionRegistry* registry) : registry_(
   for (const auto& e : registry->entries()) {
     values_.emplace_back();
     std::string help = e.help;
-    if (e.kind == OptionRegistry::Kind::kChoice) {
-      std::string all;
-      for (const auto& c : e.choices) all += (all.empty() ? "" : "|") + c;
-      help += " (" + all + ")";
-    }
+    if (e.kind == OptionRegistry::Kind::kChoice) help += ChoiceList(e);
     CLI::Option* opt = command->add_option("--" + e.name, values_.back(), help);
     opt->default_str(e.default_text);
     opt->type_name(TypeName(e));
@@ -63,12 +66,7 @@ const OptionRegistry::Entry& CliOptions::FindEntry(const std::string& name) cons
 CLI::Option* CliOptions::AddShortcut(CLI::App* command, const std::string& flag,
                                      const std::string& entry, const std::string& help) {
   const OptionRegistry::Entry& e = FindEntry(entry);
-  std::string text = help;
-  if (e.kind == OptionRegistry::Kind::kChoice) {
-    std::string all;
-    for (const auto& c : e.choices) all += (all.empty() ? "" : "|") + c;
-    text += " (" + all + ")";
-  }
+  const std::string text = help + (e.kind == OptionRegistry::Kind::kChoice ? ChoiceList(e) : "");
   return AddShortcut(command, flag, {entry}, text,
                      [](const std::string& value) { return std::vector<std::string>{value}; })
       ->type_name(TypeName(e));

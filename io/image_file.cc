@@ -115,10 +115,21 @@ cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& wha
 }
 
 cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
   cv::Mat gray;
-  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  GrayInto(image, &gray);
   return gray;
+}
+
+void GrayInto(const cv::Mat& image, cv::Mat* gray) {
+  if (image.channels() == 1) {
+    if (gray->size() == image.size() && gray->type() == image.type()) {
+      image.copyTo(*gray);
+    } else {
+      *gray = image;
+    }
+    return;
+  }
+  cv::cvtColor(image, *gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
 }
 
 }  // namespace aerograsp

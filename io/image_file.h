@@ -29,5 +29,8 @@ cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& wha
 // The image in grey: itself when it has one channel, else converted from BGR (3 channels) or
 // BGRA (4 channels).
 cv::Mat Gray(const cv::Mat& image);
+// The same into `*gray`. When *gray already has the image's size and type CV_8UC1 (a band of rows
+// of a larger grey image), the grey pixels are written into its buffer.
+void GrayInto(const cv::Mat& image, cv::Mat* gray);
 
 }  // namespace aerograsp

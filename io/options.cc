@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -46,6 +45,14 @@ std::string IntRangeText(const OptionRegistry::Entry& e) {
   return "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
 }
 
+// Throws UsageError when `v` (shown as `shown`) is outside an int entry's range.
+void CheckIntRange(const OptionRegistry::Entry& e, long long v, const std::string& shown) {
+  const auto [lo, hi] = IntRange(e);
+  if (v < lo || v > hi) {
+    throw UsageError("option " + e.name + ": value " + shown + " is outside " + IntRangeText(e));
+  }
+}
+
 // Reads `text` as a whole decimal integer (optional sign, digits only) into an int entry.
 void SetInt(const OptionRegistry::Entry& e, const std::string& text) {
   const size_t sign = (!text.empty() && (text[0] == '-' || text[0] == '+')) ? 1 : 0;
@@ -57,12 +64,9 @@ void SetInt(const OptionRegistry::Entry& e, const std::string& text) {
     throw UsageError("option " + e.name + ": cannot read '" + text + "' as an integer (range " +
                      IntRangeText(e) + ")");
   }
-  errno = 0;
+  // Beyond long long, strtoll gives its limits, which lie outside every int range.
   const long long v = std::strtoll(text.c_str(), nullptr, 10);
-  const auto [lo, hi] = IntRange(e);
-  if (errno == ERANGE || v < lo || v > hi) {
-    throw UsageError("option " + e.name + ": value " + text + " is outside " + IntRangeText(e));
-  }
+  CheckIntRange(e, v, text);
   *static_cast<int*>(e.target) = static_cast<int>(v);
 }
 
@@ -148,12 +152,8 @@ bool OptionRegistry::CheckValues(std::string* error) const {
     try {
       switch (e.kind) {
         case Kind::kInt: {
-          const auto [lo, hi] = IntRange(e);
           const int v = *static_cast<int*>(e.target);
-          if (v < lo || v > hi) {
-            throw UsageError("option " + e.name + ": value " + std::to_string(v) + " is outside " +
-                             IntRangeText(e));
-          }
+          CheckIntRange(e, v, std::to_string(v));
           break;
         }
         case Kind::kDouble: {

@@ -15,6 +15,7 @@
 
 #include "io/capture.h"
 #include "io/error.h"
+#include "io/image_file.h"
 #include "io/options.h"
 #include "io/progress.h"
 #include "modeling/runtime/detector_impl.h"
@@ -252,31 +253,39 @@ FrameDetections Detector::Process(const std::string& name, const cv::Mat& left,
 // 31-pixel patches and FAST border, the blur before it) that read past a region's edge.
 constexpr int kRectifyMarginPx = 64;
 
+namespace {
+
+// Grows the band [*lo, *hi) of rows done to cover [y0, y1), calling do_rows(a, b) for each run
+// of new rows (the band stays contiguous: what lies above it and what lies below).
+template <typename F>
+void ExtendBand(int y0, int y1, int* lo, int* hi, F do_rows) {
+  if (y1 <= y0 || (*lo <= y0 && y1 <= *hi)) return;
+  if (*lo == *hi) {  // Nothing yet.
+    do_rows(y0, y1);
+    *lo = y0, *hi = y1;
+    return;
+  }
+  if (y0 < *lo) do_rows(y0, *lo), *lo = y0;
+  if (y1 > *hi) do_rows(*hi, y1), *hi = y1;
+}
+
+}  // namespace
+
 void Detector::FrameImages::Ensure(int camera, int y0, int y1) {
   if (!rectified) return;  // Given whole.
-  y0 = std::max(0, y0);
-  y1 = std::min(rectified->height, y1);
-  if (y1 <= y0) return;
-  int& a = lo[camera];
-  int& b = hi[camera];
-  if (a <= y0 && y1 <= b) return;
   Stopwatch clock;
-  // The input rows the new rows read, in grey.
-  int s0 = rectified->height, s1 = 0;
-  for (int y = y0; y < y1; ++y) {
-    s0 = std::min(s0, source_rows[camera][static_cast<size_t>(y)][0]);
-    s1 = std::max(s1, source_rows[camera][static_cast<size_t>(y)][1]);
-  }
-  EnsureGray(camera, s0, s1);
-  const cv::Mat& g = gray[camera];
   cv::Mat* out = camera == 0 ? &left_rect : &right_rect;
-  if (a == b) {  // Nothing yet.
-    rectified->RectifyRows(camera, g, y0, y1, out);
-    a = y0, b = y1;
-  } else {  // Keep one contiguous band: add what lies above and below it.
-    if (y0 < a) rectified->RectifyRows(camera, g, y0, a, out), a = y0;
-    if (y1 > b) rectified->RectifyRows(camera, g, b, y1, out), b = y1;
-  }
+  ExtendBand(std::max(0, y0), std::min(rectified->height, y1), &lo[camera], &hi[camera],
+             [&](int a, int b) {
+               // The input rows these rows read, in grey.
+               int s0 = rectified->height, s1 = 0;
+               for (int y = a; y < b; ++y) {
+                 s0 = std::min(s0, source_rows[camera][static_cast<size_t>(y)][0]);
+                 s1 = std::max(s1, source_rows[camera][static_cast<size_t>(y)][1]);
+               }
+               EnsureGray(camera, s0, s1);
+               rectified->RectifyRows(camera, gray[camera], a, b, out);
+             });
   ms += clock.ElapsedMs();
 }
 
@@ -288,39 +297,11 @@ void Detector::FrameImages::EnsureGray(int camera, int y0, int y1) {
     return;
   }
   if (g.empty()) g.create(in.rows, in.cols, CV_8UC1);
-  y0 = std::max(0, y0);
-  y1 = std::min(in.rows, y1);
-  auto convert = [&](int from, int to) {
-    if (to <= from) return;
-    cv::Mat rows = g.rowRange(from, to);
-    cv::cvtColor(in.rowRange(from, to), rows,
-                 in.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-  };
-  int& a = gray_lo[camera];
-  int& b = gray_hi[camera];
-  if (a == b) {
-    convert(y0, y1);
-    a = y0, b = y1;
-    return;
-  }
-  if (y0 < a) convert(y0, a), a = y0;
-  if (y1 > b) convert(b, y1), b = y1;
-}
-
-void Detector::Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right,
-                    cv::Mat* left_gray, cv::Mat* right_gray) const {
-  CheckSizes(name, left, right);
-  cv::Mat* gray[2] = {left_gray, right_gray};
-  const cv::Mat* in[2] = {&left, &right};
-  for (int i = 0; i < 2; ++i) {
-    if (in[i]->channels() == 3) {
-      cv::cvtColor(*in[i], *gray[i], cv::COLOR_BGR2GRAY);
-    } else if (in[i]->channels() == 4) {
-      cv::cvtColor(*in[i], *gray[i], cv::COLOR_BGRA2GRAY);
-    } else {
-      *gray[i] = *in[i];
-    }
-  }
+  ExtendBand(std::max(0, y0), std::min(in.rows, y1), &gray_lo[camera], &gray_hi[camera],
+             [&](int a, int b) {
+               cv::Mat rows = g.rowRange(a, b);
+               GrayInto(in.rowRange(a, b), &rows);
+             });
 }
 
 void Detector::CheckSizes(const std::string& name, const cv::Mat& left,
@@ -339,9 +320,8 @@ void Detector::CheckSizes(const std::string& name, const cv::Mat& left,
 
 void Detector::Rectify(const std::string& name, const cv::Mat& left, const cv::Mat& right,
                        cv::Mat* left_rect, cv::Mat* right_rect) const {
-  cv::Mat gray[2];
-  Gray(name, left, right, &gray[0], &gray[1]);
-  impl_->rectified.Rectify(gray[0], gray[1], left_rect, right_rect);
+  CheckSizes(name, left, right);
+  impl_->rectified.Rectify(Gray(left), Gray(right), left_rect, right_rect);
 }
 
 FrameDetections Detector::ProcessRectified(const std::string& name, const cv::Mat& left_rect,

@@ -220,9 +220,6 @@ class Detector {
   struct FrameImages;  // The rectified images of one frame (detector_impl.h).
   // Throws Error naming the frame when an image is empty or not of the calibration's size.
   void CheckSizes(const std::string& name, const cv::Mat& left, const cv::Mat& right) const;
-  // Grey conversion with the size checks of Rectify.
-  void Gray(const std::string& name, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_gray,
-            cv::Mat* right_gray) const;
   // What Process and ProcessRectified share: the searches of every model in one frame.
   FrameDetections ProcessImages(const std::string& name, FrameImages* images, double timestamp_s,
                                 PrecomputedFeatures* precomputed);
